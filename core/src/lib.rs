@@ -1,0 +1,12 @@
+//! craneplan core: a hydraulic timber crane on a truck — its model, kinematics, dynamics,
+//! scene and collision queries — the foundation of the expert planners (VP-STO, iLQR/MPC)
+//! and the learned planners built on them.
+//!
+//! Units are SI throughout (m, rad, s, kg); positions are in the world frame unless a
+//! doc comment says otherwise. Joint vectors are in natural order `q1..q7`.
+
+pub mod kinematics;
+pub mod model;
+pub mod spatial;
+
+pub use model::{Data, Model};
