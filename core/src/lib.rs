@@ -5,8 +5,11 @@
 //! Units are SI throughout (m, rad, s, kg); positions are in the world frame unless a
 //! doc comment says otherwise. Joint vectors are in natural order `q1..q7`.
 
+pub mod collision;
+pub mod dynamics;
 pub mod kinematics;
 pub mod model;
+pub mod scene;
 pub mod spatial;
 
 pub use model::{Data, Model};

@@ -121,19 +121,13 @@ impl<T: Real> Motion<T> {
     /// Motion cross product `self × m`.
     #[inline]
     pub fn cross_motion(&self, m: &Motion<T>) -> Motion<T> {
-        Motion {
-            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
-            ang: self.ang.cross(&m.ang),
-        }
+        Motion { lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang), ang: self.ang.cross(&m.ang) }
     }
 
     /// Force cross product `self ×* f`.
     #[inline]
     pub fn cross_force(&self, f: &Force<T>) -> Force<T> {
-        Force {
-            lin: self.ang.cross(&f.lin),
-            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
-        }
+        Force { lin: self.ang.cross(&f.lin), ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin) }
     }
 
     #[inline]
@@ -208,13 +202,9 @@ impl<T: Real> Inertia<T> {
             return Inertia::zero();
         }
         let com = (self.com * self.mass + o.com * o.mass) / mass;
-        let shift = |m: T, d: Vector3<T>| {
-            (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m
-        };
-        let rot_inertia = self.rot_inertia
-            + o.rot_inertia
-            + shift(self.mass, self.com - com)
-            + shift(o.mass, o.com - com);
+        let shift = |m: T, d: Vector3<T>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
+        let rot_inertia =
+            self.rot_inertia + o.rot_inertia + shift(self.mass, self.com - com) + shift(o.mass, o.com - com);
         Inertia { mass, com, rot_inertia }
     }
 }

@@ -12,7 +12,24 @@ use std::f64::consts::{FRAC_PI_2, PI};
 fn dh(theta: f64, d: f64, a: f64, alpha: f64) -> Matrix4<f64> {
     let (st, ct) = theta.sin_cos();
     let (sa, ca) = alpha.sin_cos();
-    Matrix4::new(ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st, 0.0, sa, ca, d, 0.0, 0.0, 0.0, 1.0)
+    Matrix4::new(
+        ct,
+        -st * ca,
+        st * sa,
+        a * ct,
+        st,
+        ct * ca,
+        -ct * sa,
+        a * st,
+        0.0,
+        sa,
+        ca,
+        d,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
 }
 
 /// World transforms of DH frames 0..12 straight from Table 4.1 and eq. (4.3).
@@ -62,7 +79,10 @@ fn urdf_chain_equals_dh_table_for_1000_random_configurations() {
         for (k, (f, r)) in frames.iter().zip(&reference).enumerate() {
             let rot_err = (f.rot - r.fixed_view::<3, 3>(0, 0)).abs().max();
             let pos_err = (f.trans - r.fixed_view::<3, 1>(0, 3)).abs().max();
-            assert!(rot_err < 1e-9 && pos_err < 1e-9, "frame {k} differs at q = {q:?}: rot {rot_err:e}, pos {pos_err:e}");
+            assert!(
+                rot_err < 1e-9 && pos_err < 1e-9,
+                "frame {k} differs at q = {q:?}: rot {rot_err:e}, pos {pos_err:e}"
+            );
             worst = worst.max(rot_err).max(pos_err);
         }
     }

@@ -5,6 +5,7 @@
 //! z up, x towards the cab), metres.
 
 mod equilibrium;
+pub mod ik;
 
 pub use equilibrium::{hanging_configuration, hanging_equilibrium, potential_energy};
 
@@ -66,7 +67,12 @@ pub fn gripper_position<T: Real>(model: &Model, data: &Data<T>) -> Vector3<T> {
 
 /// Jacobian `d p / d q` of a point `p` (world, metres) rigidly attached to `body` (or to the
 /// world for `None`), after [`forward_kinematics`]. Columns in natural joint order.
-pub fn point_jacobian(model: &Model, data: &Data, body: Option<usize>, point: &Vector3<f64>) -> PointJacobian {
+pub fn point_jacobian(
+    model: &Model,
+    data: &Data,
+    body: Option<usize>,
+    point: &Vector3<f64>,
+) -> PointJacobian {
     let mut jac = PointJacobian::zeros();
     let mut cursor = body;
     while let Some(b) = cursor {

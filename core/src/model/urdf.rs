@@ -1,8 +1,8 @@
 //! URDF (via `urdf-rs`) + `crane.toml` → [`Model`].
 
 use super::{
-    Body, CollisionBody, CollisionBodyFile, CollisionShape, Frame, JointKind, Limits, Model,
-    ModelError, ParamsFile, N_DH_FRAMES, NQ,
+    Body, CollisionBody, CollisionBodyFile, CollisionShape, Frame, JointKind, Limits, Model, ModelError,
+    N_DH_FRAMES, NQ, ParamsFile,
 };
 use crate::spatial::{Inertia, Se3};
 use nalgebra::{Matrix3, Vector3};
@@ -38,11 +38,15 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
             }
         }
         if let Some(prev) = has_parent.insert(j.child.link.as_str(), j.name.as_str()) {
-            return Err(err(format!("link '{}' has two parent joints ('{prev}', '{}')", j.child.link, j.name)));
+            return Err(err(format!(
+                "link '{}' has two parent joints ('{prev}', '{}')",
+                j.child.link, j.name
+            )));
         }
         children.entry(j.parent.link.as_str()).or_default().push(j);
     }
-    let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|n| !has_parent.contains_key(n)).collect();
+    let roots: Vec<&str> =
+        robot.links.iter().map(|l| l.name.as_str()).filter(|n| !has_parent.contains_key(n)).collect();
     let [root] = roots.as_slice() else {
         return Err(err(format!("expected exactly one root link, found {roots:?}")));
     };
@@ -87,7 +91,10 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
                 None => (j.name.as_str(), 1.0),
             };
             let coord = coord_of(driver).ok_or_else(|| {
-                err(format!("moving joint '{driver}' is not listed in crane.toml `joints` {:?}", params.joints))
+                err(format!(
+                    "moving joint '{driver}' is not listed in crane.toml `joints` {:?}",
+                    params.joints
+                ))
             })?;
             if j.mimic.is_none() {
                 seen_coords[coord] = true;
@@ -136,7 +143,12 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
     check_finite("start_qa", &params.start_qa)?;
     for i in 0..NQ {
         if l.position_lower[i] >= l.position_upper[i] {
-            return Err(p(format!("limits: q{} lower {} must be below upper {}", i + 1, l.position_lower[i], l.position_upper[i])));
+            return Err(p(format!(
+                "limits: q{} lower {} must be below upper {}",
+                i + 1,
+                l.position_lower[i],
+                l.position_upper[i]
+            )));
         }
         if l.velocity[i] <= 0.0 {
             return Err(p(format!("limits.velocity[{i}] must be > 0")));
@@ -159,7 +171,11 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
                 if half_extents.iter().any(|h| !(*h > 0.0)) {
                     return Err(p(format!("collision.{name}.half_extents must be > 0")));
                 }
-                (frame, CollisionShape::Box { center: (*center).into(), half_extents: (*half_extents).into() }, *only_with_log)
+                (
+                    frame,
+                    CollisionShape::Box { center: (*center).into(), half_extents: (*half_extents).into() },
+                    *only_with_log,
+                )
             }
             CollisionBodyFile::Cylinder { frame, from, to, to_per_q4, radius, only_with_log } => {
                 if !(*radius > 0.0) {
@@ -167,12 +183,18 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
                 }
                 (
                     frame,
-                    CollisionShape::Cylinder { from: (*from).into(), to: (*to).into(), to_per_q4: (*to_per_q4).into(), radius: *radius },
+                    CollisionShape::Cylinder {
+                        from: (*from).into(),
+                        to: (*to).into(),
+                        to_per_q4: (*to_per_q4).into(),
+                        radius: *radius,
+                    },
                     *only_with_log,
                 )
             }
         };
-        let frame = frame_id(frame_name).ok_or_else(|| p(format!("collision.{name}.frame: no link named '{frame_name}'")))?;
+        let frame = frame_id(frame_name)
+            .ok_or_else(|| p(format!("collision.{name}.frame: no link named '{frame_name}'")))?;
         collision_bodies.push(CollisionBody { name: name.clone(), frame, shape, only_with_log });
     }
 
