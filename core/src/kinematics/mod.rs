@@ -31,10 +31,34 @@ pub(crate) fn joint_value<T: Real>(body: &Body, q: &JointVector<T>) -> T {
     if body.multiplier == 1.0 { q[body.coord] } else { q[body.coord] * real(body.multiplier) }
 }
 
+/// Placement of `body` in its parent for joint value `x`: the fixed joint placement
+/// followed by the joint motion. Axis-z joints (all of the crane's, by DH convention)
+/// take a fast path that touches only the affected columns.
+#[inline]
+pub(crate) fn local_placement<T: Real>(body: &Body, x: T) -> Se3<T> {
+    let mut m = body.joint_placement.lift::<T>();
+    let along_z = body.axis.x == 0.0 && body.axis.y == 0.0 && body.axis.z == 1.0;
+    match (body.kind, along_z) {
+        (JointKind::Revolute, true) => {
+            let (s, c) = x.sin_cos();
+            let c0 = m.rot.column(0).into_owned();
+            let c1 = m.rot.column(1).into_owned();
+            m.rot.set_column(0, &(c0 * c + c1 * s));
+            m.rot.set_column(1, &(c1 * c - c0 * s));
+        }
+        (JointKind::Prismatic, true) => {
+            let c2 = m.rot.column(2).into_owned();
+            m.trans += c2 * x;
+        }
+        _ => m = m.compose(&joint_motion(body, x)),
+    }
+    m
+}
+
 /// Placements of all bodies for configuration `q`, stored in `data`.
 pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, q: &JointVector<T>) {
     for (i, body) in model.bodies.iter().enumerate() {
-        let local = body.joint_placement.lift::<T>().compose(&joint_motion(body, joint_value(body, q)));
+        let local = local_placement(body, joint_value(body, q));
         data.parent_m_body[i] = local;
         data.world_m_body[i] = match body.parent {
             Some(p) => data.world_m_body[p].compose(&local),

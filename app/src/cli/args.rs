@@ -1,0 +1,51 @@
+//! Parsing of joint vectors and other numeric command-line values.
+
+use anyhow::{Result, bail};
+
+/// Parse `N` comma-separated finite numbers; `what` names the values for messages
+/// (e.g. `["q1", …]`).
+pub fn parse_vector<const N: usize>(flag: &str, text: &str, names: [&str; N]) -> Result<[f64; N]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        bail!(
+            "{flag}: expected {N} comma-separated numbers ({}), got {}",
+            names.join(","),
+            parts.len()
+        );
+    }
+    let mut out = [0.0; N];
+    for (i, (p, name)) in parts.iter().zip(names).enumerate() {
+        let v: f64 = p.parse().map_err(|_| anyhow::anyhow!("{flag}: {name} = '{p}' is not a number"))?;
+        if !v.is_finite() {
+            bail!("{flag}: {name} = {p} is not a finite number");
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}
+
+pub const Q_NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
+pub const QD_NAMES: [&str; 7] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
+pub const QA_NAMES: [&str; 5] = ["q1", "q2", "q3", "q4", "q7"];
+pub const U_NAMES: [&str; 5] = ["u1", "u2", "u3", "u4", "u7"];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accepts_seven_numbers() {
+        let v = parse_vector("--q", "0, 1.5,-2,3e-1,4,5,6", Q_NAMES).unwrap();
+        assert_eq!(v, [0.0, 1.5, -2.0, 0.3, 4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn rejects_wrong_count_nan_and_text_naming_the_value() {
+        let e = parse_vector("--q", "1,2,3", Q_NAMES).unwrap_err().to_string();
+        assert!(e.contains("expected 7") && e.contains("got 3"), "{e}");
+        let e = parse_vector("--q", "0,0,NaN,0,0,0,0", Q_NAMES).unwrap_err().to_string();
+        assert!(e.contains("q3") && e.contains("finite"), "{e}");
+        let e = parse_vector("--qa", "0,0,0,x,0", QA_NAMES).unwrap_err().to_string();
+        assert!(e.contains("q4") && e.contains("'x'"), "{e}");
+    }
+}
