@@ -7,11 +7,7 @@ use anyhow::{Result, bail};
 pub fn parse_vector<const N: usize>(flag: &str, text: &str, names: [&str; N]) -> Result<[f64; N]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != N {
-        bail!(
-            "{flag}: expected {N} comma-separated numbers ({}), got {}",
-            names.join(","),
-            parts.len()
-        );
+        bail!("{flag}: expected {N} comma-separated numbers ({}), got {}", names.join(","), parts.len());
     }
     let mut out = [0.0; N];
     for (i, (p, name)) in parts.iter().zip(names).enumerate() {

@@ -1,6 +1,6 @@
 //! `craneplan fk` and `craneplan equilibrium`.
 
-use super::args::{QA_NAMES, Q_NAMES, parse_vector};
+use super::args::{Q_NAMES, QA_NAMES, parse_vector};
 use super::{Context_, json_matrix, print_json};
 use anyhow::Result;
 use craneplan::kinematics;
@@ -47,7 +47,11 @@ pub fn equilibrium(ctx: &Context_, qa: &str) -> Result<ExitCode> {
         }));
     }
     println!("q5 = {:.9} rad  ({:+.3}° from plumb)", eq.q5, (eq.q5 - plumb5).to_degrees());
-    println!("q6 = {:.9} rad  ({:+.3}° from plumb)", eq.q6, (eq.q6 - std::f64::consts::FRAC_PI_2).to_degrees());
+    println!(
+        "q6 = {:.9} rad  ({:+.3}° from plumb)",
+        eq.q6,
+        (eq.q6 - std::f64::consts::FRAC_PI_2).to_degrees()
+    );
     println!("remaining gravity torque {:.1e} N m after {} Newton steps", eq.residual, eq.iterations);
     Ok(ExitCode::SUCCESS)
 }

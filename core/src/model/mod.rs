@@ -124,7 +124,7 @@ pub enum CollisionShape {
 /// Errors while loading the robot description.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io { path: String, source: std::io::Error },
     #[error("invalid URDF: {0}")]
     Urdf(String),

@@ -1,0 +1,114 @@
+//! End-to-end tests of the `craneplan` binary: JSON shapes scripts rely on, and clear
+//! errors (non-zero exit, one line on stderr, no panic) for bad input.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn craneplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_craneplan")).args(args).output().expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = craneplan(args);
+    assert!(out.status.success(), "{args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
+}
+
+/// Run with bad input: must fail with exit code 1 or 2, a single `error:` line naming
+/// `needle`, and no panic.
+fn fails_with(args: &[&str], needle: &str) {
+    let out = craneplan(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} should fail");
+    assert!(matches!(out.status.code(), Some(1 | 2)), "{args:?}: exit code {:?}", out.status.code());
+    assert!(stderr.contains(needle), "{args:?}: stderr does not mention '{needle}': {stderr}");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    assert!(stderr.starts_with("error"), "{args:?}: {stderr}");
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    let a = v.as_array().expect("array");
+    [a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()]
+}
+
+#[test]
+fn fk_json_has_13_frames_and_the_gripper_at_frame_8() {
+    // Plumb hanging pose: q5 = pi/2 - q2 - q3, q6 = pi/2.
+    let q =
+        format!("0.3,0.5,0.2,1.0,{},{},0.7", std::f64::consts::FRAC_PI_2 - 0.7, std::f64::consts::FRAC_PI_2);
+    let v = json(&["fk", "--q", &q, "--json"]);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 13);
+    for (i, f) in frames.iter().enumerate() {
+        assert_eq!(f["index"].as_u64(), Some(i as u64));
+        let r = f["rotation"].as_array().unwrap();
+        assert_eq!(r.len(), 3);
+        // Rows of a rotation matrix are orthonormal.
+        let rows: Vec<[f64; 3]> = r.iter().map(vec3).collect();
+        for a in 0..3 {
+            for b in 0..3 {
+                let dot: f64 = (0..3).map(|k| rows[a][k] * rows[b][k]).sum();
+                assert!((dot - if a == b { 1.0 } else { 0.0 }).abs() < 1e-9);
+            }
+        }
+    }
+    assert_eq!(vec3(&frames[0]["position"]), [0.0, 0.0, 1.66]);
+    assert_eq!(vec3(&v["gripper"]), vec3(&frames[8]["position"]));
+    // Frame 8's z-axis points down at the plumb pose: third column of the rotation.
+    let r8: Vec<[f64; 3]> = frames[8]["rotation"].as_array().unwrap().iter().map(vec3).collect();
+    assert!((r8[2][2] + 1.0).abs() < 1e-9, "row-major rotation, z-axis = third column: {r8:?}");
+    // Slewing by q1 rotates the gripper about the world z-axis.
+    let g = vec3(&v["gripper"]);
+    let q0 = q.replacen("0.3", "0.0", 1);
+    let g0 = vec3(&json(&["fk", "--q", &q0, "--json"])["gripper"]);
+    let (s, c) = 0.3f64.sin_cos();
+    assert!((g[0] - (c * g0[0] - s * g0[1])).abs() < 1e-9 && (g[1] - (s * g0[0] + c * g0[1])).abs() < 1e-9);
+    assert!((g[2] - g0[2]).abs() < 1e-12);
+}
+
+#[test]
+fn equilibrium_json_is_near_plumb() {
+    let v = json(&["equilibrium", "--qa", "0,0.4,0.3,0.5,0", "--json"]);
+    let q5 = v["q5"].as_f64().unwrap();
+    let q6 = v["q6"].as_f64().unwrap();
+    assert!((q5 - (std::f64::consts::FRAC_PI_2 - 0.7)).abs() < 1.1f64.to_radians());
+    assert!((q6 - std::f64::consts::FRAC_PI_2).abs() < 1.1f64.to_radians());
+}
+
+#[test]
+fn bad_vectors_fail_with_one_clear_line() {
+    fails_with(&["fk", "--q", "1,2,3"], "expected 7");
+    fails_with(&["fk", "--q", "0,0,nan,0,0,0,0"], "q3");
+    fails_with(&["fk", "--q", "0,0,0,abc,0,0,0"], "'abc'");
+    fails_with(&["equilibrium", "--qa", "0,0,0,0,inf"], "q7");
+    fails_with(&["fk"], "--q");
+}
+
+#[test]
+fn bad_crane_files_are_named() {
+    fails_with(
+        &["--crane", "/nonexistent/crane.toml", "fk", "--q", "0,0,0,0,0,0,0"],
+        "/nonexistent/crane.toml",
+    );
+    let dir = std::env::temp_dir().join(format!("craneplan-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let assets = repo().join("assets/crane");
+    std::fs::copy(assets.join("crane.urdf"), dir.join("crane.urdf")).unwrap();
+    let params = std::fs::read_to_string(assets.join("crane.toml")).unwrap();
+    let broken = params.replace("sampling_time = 0.1", "sampling_time = -0.1");
+    std::fs::write(dir.join("crane.toml"), broken).unwrap();
+    fails_with(
+        &["--crane", dir.join("crane.toml").to_str().unwrap(), "fk", "--q", "0,0,0,0,0,0,0"],
+        "sampling_time",
+    );
+    let truncated = std::fs::read_to_string(assets.join("crane.urdf")).unwrap();
+    std::fs::write(dir.join("crane.urdf"), &truncated[..truncated.len() / 2]).unwrap();
+    std::fs::write(dir.join("crane.toml"), &params).unwrap();
+    fails_with(&["--crane", dir.join("crane.toml").to_str().unwrap(), "fk", "--q", "0,0,0,0,0,0,0"], "URDF");
+    std::fs::remove_dir_all(&dir).ok();
+}
