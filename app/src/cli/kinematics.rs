@@ -1,14 +1,14 @@
 //! `craneplan fk` and `craneplan equilibrium`.
 
 use super::args::{Q_NAMES, QA_NAMES, parse_vector};
-use super::{Context_, json_matrix, print_json};
+use super::{Globals, json_matrix, print_json};
 use anyhow::Result;
 use craneplan::kinematics;
 use craneplan::model::{ActuatedVector, Data, JointVector};
 use serde_json::json;
 use std::process::ExitCode;
 
-pub fn fk(ctx: &Context_, q: &str) -> Result<ExitCode> {
+pub fn fk(ctx: &Globals, q: &str) -> Result<ExitCode> {
     let q = JointVector::from(parse_vector("--q", q, Q_NAMES)?);
     let mut data = Data::new(&ctx.model);
     let frames = kinematics::dh_frames(&ctx.model, &mut data, &q);
@@ -35,7 +35,7 @@ pub fn fk(ctx: &Context_, q: &str) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-pub fn equilibrium(ctx: &Context_, qa: &str) -> Result<ExitCode> {
+pub fn equilibrium(ctx: &Globals, qa: &str) -> Result<ExitCode> {
     let qa = ActuatedVector::from(parse_vector("--qa", qa, QA_NAMES)?);
     let eq = kinematics::hanging_equilibrium(&ctx.model, &qa);
     let plumb5 = std::f64::consts::FRAC_PI_2 - qa[1] - qa[2];

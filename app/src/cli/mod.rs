@@ -2,7 +2,9 @@
 //! `--json` a machine-readable document on stdout (shapes documented in README.md).
 
 mod args;
+mod dynamics;
 mod kinematics;
+mod scenario;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -37,10 +39,49 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         qa: String,
     },
+    /// Mass matrix, gravity, bias forces, non-actuated accelerations (4.9), one step (4.10)
+    /// and the grapple's normalised energy at a state.
+    Dynamics {
+        /// Joint positions q1..q7 (rad, q4 in m).
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// Joint velocities q̇1..q̇7 (rad/s, m/s); default zero.
+        #[arg(long, allow_hyphen_values = true)]
+        qd: Option<String>,
+        /// Control input u = accelerations of q1,q2,q3,q4,q7 (rad/s², m/s²); default zero.
+        #[arg(long, allow_hyphen_values = true)]
+        u: Option<String>,
+    },
+    /// Signed distances of every crane-body/obstacle pair, collision yes/no and depth.
+    Check {
+        /// Scenario file, or a built-in name: none, wall, trees.
+        #[arg(long)]
+        scenario: String,
+        /// Joint positions q1..q7; default: the scenario's start, grapple hanging.
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        /// Actuated joints q1,q2,q3,q4,q7 with the grapple at its hanging equilibrium.
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "q")]
+        qa: Option<String>,
+    },
+    /// Scenario files.
+    Scenario {
+        #[command(subcommand)]
+        action: ScenarioAction,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ScenarioAction {
+    /// Check every field of a scenario file (or built-in name); non-zero exit if invalid.
+    Validate {
+        /// Scenario file, or a built-in name: none, wall, trees.
+        file: String,
+    },
 }
 
 /// Global options every subcommand may use.
-pub struct Context_ {
+pub struct Globals {
     pub model: Model,
     pub json: bool,
 }
@@ -53,10 +94,13 @@ fn load_model(path: Option<&PathBuf>) -> Result<Model> {
 }
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
-    let ctx = Context_ { model: load_model(cli.crane.as_ref())?, json: cli.json };
+    let ctx = Globals { model: load_model(cli.crane.as_ref())?, json: cli.json };
     match cli.command {
         Command::Fk { q } => kinematics::fk(&ctx, &q),
         Command::Equilibrium { qa } => kinematics::equilibrium(&ctx, &qa),
+        Command::Dynamics { q, qd, u } => dynamics::dynamics(&ctx, &q, qd.as_deref(), u.as_deref()),
+        Command::Check { scenario, q, qa } => scenario::check(&ctx, &scenario, q.as_deref(), qa.as_deref()),
+        Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }
 
