@@ -1,6 +1,6 @@
 //! `craneplan dynamics`: D(q), g(q), the bias, (4.9) and one (4.10) step.
 
-use super::args::{QD_NAMES, Q_NAMES, U_NAMES, parse_vector};
+use super::args::{Q_NAMES, QD_NAMES, U_NAMES, parse_vector};
 use super::{Globals, json_matrix, print_json};
 use anyhow::Result;
 use craneplan::dynamics;
@@ -56,6 +56,9 @@ pub fn dynamics(ctx: &Globals, q: &str, qd: Option<&str>, u: Option<&str>) -> Re
     show("q̈5, q̈6 (4.9)", qdd_na.as_slice());
     show(&format!("q after {} s", m.sampling_time), next_q.as_slice());
     show(&format!("q̇ after {} s", m.sampling_time), next_qd.as_slice());
-    println!("grapple energy     {:.6} (normalised; {:.3} J kinetic + {:.3} J potential)", energy.normalized, energy.kinetic, energy.potential);
+    println!(
+        "grapple energy     {:.6} (normalised; {:.3} J kinetic + {:.3} J potential)",
+        energy.normalized, energy.kinetic, energy.potential
+    );
     Ok(ExitCode::SUCCESS)
 }

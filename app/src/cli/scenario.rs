@@ -1,6 +1,6 @@
 //! `craneplan scenario validate` and `craneplan check`.
 
-use super::args::{QA_NAMES, Q_NAMES, parse_vector};
+use super::args::{Q_NAMES, QA_NAMES, parse_vector};
 use super::{Globals, print_json};
 use anyhow::{Context, Result, bail};
 use craneplan::collision::CollisionChecker;
@@ -25,7 +25,9 @@ pub fn load_scenario(ctx: &Globals, which: &str) -> Result<Scenario> {
 pub fn validate(ctx: &Globals, file: &str) -> Result<ExitCode> {
     let s = load_scenario(ctx, file)?;
     if ctx.json {
-        return print_json(&json!({"valid": true, "name": s.name, "obstacles": serde_json::to_value(&s.obstacles)?}));
+        return print_json(
+            &json!({"valid": true, "name": s.name, "obstacles": serde_json::to_value(&s.obstacles)?}),
+        );
     }
     println!("{file}: valid scenario '{}' ({:?})", s.name, s.obstacles);
     Ok(ExitCode::SUCCESS)
@@ -37,9 +39,10 @@ fn configuration(ctx: &Globals, s: &Scenario, q: Option<&str>, qa: Option<&str>)
     Ok(match (q, qa) {
         (Some(_), Some(_)) => bail!("give either --q or --qa, not both"),
         (Some(q), None) => JointVector::from(parse_vector("--q", q, Q_NAMES)?),
-        (None, Some(qa)) => {
-            kinematics::hanging_configuration(&ctx.model, &ActuatedVector::from(parse_vector("--qa", qa, QA_NAMES)?))
-        }
+        (None, Some(qa)) => kinematics::hanging_configuration(
+            &ctx.model,
+            &ActuatedVector::from(parse_vector("--qa", qa, QA_NAMES)?),
+        ),
         (None, None) => kinematics::hanging_configuration(&ctx.model, &s.start_qa_or_default(&ctx.model)),
     })
 }

@@ -23,6 +23,11 @@ fn link_inertia(link: &urdf_rs::Link) -> Inertia {
     Inertia { mass: m, com: Vector3::zeros(), rot_inertia: tensor }.transformed(&pose(&link.inertial.origin))
 }
 
+/// A finite number above zero (NaN is not).
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
 fn err(msg: impl Into<String>) -> ModelError {
     ModelError::Urdf(msg.into())
 }
@@ -157,7 +162,7 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
     if l.acceleration.iter().any(|&a| a <= 0.0) {
         return Err(p("limits.acceleration entries must be > 0".into()));
     }
-    if !(params.sampling_time > 0.0 && params.sampling_time.is_finite()) {
+    if !positive(params.sampling_time) {
         return Err(p(format!("sampling_time must be > 0 s, got {}", params.sampling_time)));
     }
     if !(params.gravity.is_finite() && params.gravity >= 0.0) {
@@ -168,7 +173,7 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
     for (name, cb) in &params.collision {
         let (frame_name, shape, only_with_log) = match cb {
             CollisionBodyFile::Box { frame, center, half_extents, only_with_log } => {
-                if half_extents.iter().any(|h| !(*h > 0.0)) {
+                if half_extents.iter().any(|h| !positive(*h)) {
                     return Err(p(format!("collision.{name}.half_extents must be > 0")));
                 }
                 (
@@ -178,7 +183,7 @@ pub(super) fn build_model(robot: &urdf_rs::Robot, params: &ParamsFile) -> Result
                 )
             }
             CollisionBodyFile::Cylinder { frame, from, to, to_per_q4, radius, only_with_log } => {
-                if !(*radius > 0.0) {
+                if !positive(*radius) {
                     return Err(p(format!("collision.{name}.radius must be > 0")));
                 }
                 (
