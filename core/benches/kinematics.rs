@@ -2,23 +2,16 @@
 //! Run: `cargo bench -p craneplan --bench kinematics`
 
 use craneplan::kinematics;
-use craneplan::model::{ActuatedVector, Data, JointVector, Model};
+use craneplan::model::{Data, JointVector, Model};
 use criterion::{Criterion, criterion_group, criterion_main};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 
 fn configurations(model: &Model, n: usize) -> Vec<JointVector> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let l = &model.limits;
     (0..n)
-        .map(|_| {
-            let qa = ActuatedVector::from_fn(|i, _| {
-                let k = craneplan::model::ACTUATED[i];
-                rng.random_range(l.position_lower[k]..l.position_upper[k])
-            });
-            kinematics::hanging_configuration(model, &qa)
-        })
+        .map(|_| kinematics::hanging_configuration(model, &model.limits.sample_actuated(&mut rng)))
         .collect()
 }
 

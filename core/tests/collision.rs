@@ -8,7 +8,7 @@ use craneplan::collision::{
     shape_signed_distance,
 };
 use craneplan::kinematics::{forward_kinematics, frame_placement, gripper_position};
-use craneplan::model::{ACTUATED, Data, JointVector, Limits, Model};
+use craneplan::model::{Data, JointVector, Limits, Model, assemble};
 use craneplan::scene::{
     self, Obstacle, ObstacleKind, ObstacleShape, Scenario, Scene, TREE_AREA_X, TREE_AREA_Y,
     WALL_TRAINING_HEIGHTS,
@@ -25,12 +25,8 @@ const GRAPPLE_VOLUME: f64 = 0.378;
 /// ±0.6 rad about both pendulum axes.
 fn random_q(model: &Model, rng: &mut ChaCha8Rng, swing: bool) -> JointVector {
     let l = &model.limits;
-    let mut q = JointVector::zeros();
-    for i in ACTUATED {
-        q[i] = rng.random_range(l.position_lower[i]..l.position_upper[i]);
-    }
-    q[4] = Limits::q5_hanging(q[1], q[2]);
-    q[5] = FRAC_PI_2;
+    let qa = l.sample_actuated(rng);
+    let mut q = assemble(&qa, Limits::q5_hanging(qa[1], qa[2]), FRAC_PI_2);
     if swing {
         q[4] += rng.random_range(-0.6..0.6);
         q[5] += rng.random_range(-0.6..0.6);

@@ -7,7 +7,7 @@ use craneplan::kinematics::ik::{
     self, Closest, IkError, IkOptions, IkSolution, solve_gripper_position, solve_gripper_position_with,
 };
 use craneplan::kinematics::{self, hanging_configuration};
-use craneplan::model::{ACTUATED, ActuatedVector, Data, JointVector, Model};
+use craneplan::model::{ActuatedVector, Data, JointVector, Model};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -17,10 +17,7 @@ use std::f64::consts::PI;
 const GOAL_TOL: f64 = 1e-3;
 
 fn random_qa(rng: &mut impl Rng, model: &Model) -> ActuatedVector {
-    let l = &model.limits;
-    ActuatedVector::from_fn(|i, _| {
-        rng.random_range(l.position_lower[ACTUATED[i]]..l.position_upper[ACTUATED[i]])
-    })
+    model.limits.sample_actuated(rng)
 }
 
 /// Gripper point with the grapple hanging at its static equilibrium, computed here from

@@ -2,7 +2,7 @@
 //! finite differences, and the plumb-hanging facts of SPEC §1.
 
 use craneplan::kinematics::{self, hanging_equilibrium};
-use craneplan::model::{ActuatedVector, Data, JointVector, Model, assemble};
+use craneplan::model::{Data, JointVector, Model, assemble};
 use nalgebra::{Matrix4, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -121,11 +121,7 @@ fn plumb_pose_points_frame_8_down_and_equilibrium_is_within_one_degree() {
     let mut data = Data::new(&model);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for _ in 0..100 {
-        let l = &model.limits;
-        let qa = ActuatedVector::from_fn(|i, _| {
-            let k = craneplan::model::ACTUATED[i];
-            rng.random_range(l.position_lower[k]..l.position_upper[k])
-        });
+        let qa = model.limits.sample_actuated(&mut rng);
         let plumb = assemble(&qa, FRAC_PI_2 - qa[1] - qa[2], FRAC_PI_2);
         let frames = kinematics::dh_frames(&model, &mut data, &plumb);
         let z8 = frames[8].rot.column(2).into_owned();

@@ -90,6 +90,15 @@ impl Limits {
         std::f64::consts::FRAC_PI_2 - q2 - q3
     }
 
+    /// Actuated joints `[q1 q2 q3 q4 q7]` drawn uniformly inside their position limits
+    /// (seeded by the caller's generator, so reproducible).
+    pub fn sample_actuated(&self, rng: &mut impl rand::Rng) -> ActuatedVector {
+        ActuatedVector::from_fn(|i, _| {
+            let k = ACTUATED[i];
+            rng.random_range(self.position_lower[k]..self.position_upper[k])
+        })
+    }
+
     /// Absolute position bounds for configuration `q` (resolves q5's relative limit).
     pub fn position_bounds(&self, q: &JointVector) -> (JointVector, JointVector) {
         let (mut lo, mut hi) = (self.position_lower, self.position_upper);
