@@ -112,3 +112,76 @@ fn bad_crane_files_are_named() {
     fails_with(&["--crane", dir.join("crane.toml").to_str().unwrap(), "fk", "--q", "0,0,0,0,0,0,0"], "URDF");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn dynamics_json_shape_and_physics() {
+    let q = "0.2,0.5,0.3,0.8,0.7707963267948966,1.5707963267948966,0.4";
+    let v = json(&["dynamics", "--q", q, "--qd", "0,0,0,0,0.2,-0.1,0", "--u", "0.1,0,0,0,0", "--json"]);
+    let d = v["D"].as_array().unwrap();
+    assert_eq!(d.len(), 7);
+    for r in 0..7 {
+        for c in 0..7 {
+            // Mass matrix symmetric.
+            assert!((d[r][c].as_f64().unwrap() - d[c][r].as_f64().unwrap()).abs() < 1e-9);
+        }
+    }
+    assert_eq!(v["g"].as_array().unwrap().len(), 7);
+    assert_eq!(v["bias"].as_array().unwrap().len(), 7);
+    assert_eq!(v["qdd_na"].as_array().unwrap().len(), 2);
+    // (4.10a): q1 after one step = q1 + qd1 Ts + u1 Ts²/2 = 0.2 + 0.1 * 0.01 / 2.
+    let next_q = v["next"]["q"].as_array().unwrap();
+    assert!((next_q[0].as_f64().unwrap() - 0.2005).abs() < 1e-12);
+    assert!((v["next"]["qd"][0].as_f64().unwrap() - 0.01).abs() < 1e-12);
+    // A swinging grapple has positive energy.
+    assert!(v["energy"].as_f64().unwrap() > 0.0);
+    // No velocity: the bias is gravity alone.
+    let rest = json(&["dynamics", "--q", q, "--json"]);
+    assert_eq!(rest["g"], rest["bias"]);
+}
+
+#[test]
+fn check_reports_start_free_and_grapple_in_the_bed_colliding() {
+    let v = json(&["check", "--scenario", "wall", "--json"]);
+    assert_eq!(v["collision"], false);
+    assert_eq!(v["pairs"].as_array().unwrap().len(), 24, "3 crane bodies × (7 truck boxes + wall)");
+    assert!(v["min_distance"].as_f64().unwrap() > 0.0);
+    // Telescope fully out above the truck bed, boom low: the grapple goes through the bed.
+    let v = json(&["check", "--scenario", "none", "--qa", "0,0,-0.9,2.2,0", "--json"]);
+    assert_eq!(v["collision"], true);
+    assert!(v["depth"].as_f64().unwrap() > 0.0);
+    let worst = v["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .min_by(|a, b| a["distance"].as_f64().unwrap().total_cmp(&b["distance"].as_f64().unwrap()));
+    assert!(worst.unwrap()["distance"].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn scenario_files_are_validated_naming_the_field() {
+    for name in ["none", "wall", "trees"] {
+        let path = repo().join(format!("assets/scenarios/{name}.toml"));
+        let v = json(&["scenario", "validate", path.to_str().unwrap(), "--json"]);
+        assert_eq!(v["valid"], true);
+    }
+    let dir = std::env::temp_dir().join(format!("craneplan-scn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let high = write("high.toml", "name = \"w\"\n[obstacles]\nkind = \"wall\"\nheight = 9.0\n");
+    fails_with(&["scenario", "validate", &high], "height");
+    let typo = write("typo.toml", "name = \"w\"\n[obstacles]\nkind = \"wall\"\nhieght = 1.0\n");
+    fails_with(&["scenario", "validate", &typo], "hieght");
+    let nan = write("nan.toml", "name = \"w\"\n[obstacles]\nkind = \"wall\"\nheight = nan\n");
+    fails_with(&["check", "--scenario", &nan], "height");
+    let on_truck = write(
+        "t.toml",
+        "name = \"t\"\n[obstacles]\nkind = \"trees\"\npositions = [[3.0, 0.0], [2.0, 5.0]]\n",
+    );
+    fails_with(&["scenario", "validate", &on_truck], "positions");
+    fails_with(&["scenario", "validate", "/nonexistent/s.toml"], "/nonexistent/s.toml");
+    std::fs::remove_dir_all(&dir).ok();
+}

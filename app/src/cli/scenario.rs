@@ -6,20 +6,34 @@ use anyhow::{Context, Result, bail};
 use craneplan::collision::CollisionChecker;
 use craneplan::kinematics;
 use craneplan::model::{ActuatedVector, Data, JointVector};
-use craneplan::scene::{BUILTIN_SCENARIOS, Scenario};
+use craneplan::scene::{BUILTIN_SCENARIOS, Obstacles, Scenario};
 use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
 
 /// A scenario by built-in name (`none`, `wall`, `trees`) or by file path, validated.
 pub fn load_scenario(ctx: &Globals, which: &str) -> Result<Scenario> {
-    let scenario = if BUILTIN_SCENARIOS.contains(&which) && !Path::new(which).exists() {
+    let scenario = if Path::new(which).exists() {
+        Scenario::from_file(which)?
+    } else if BUILTIN_SCENARIOS.contains(&which) {
         Scenario::builtin(which)?
     } else {
-        Scenario::from_file(which)?
+        bail!("no scenario file '{which}' (built-in scenarios: {})", BUILTIN_SCENARIOS.join(", "));
     };
     scenario.validate(&ctx.model).with_context(|| format!("scenario {which}"))?;
     Ok(scenario)
+}
+
+/// One line for users, e.g. "wall of height 1.50 m".
+fn describe(o: &Obstacles) -> String {
+    match o {
+        Obstacles::None => "truck only".into(),
+        Obstacles::Wall { height } => format!("wall of height {height:.2} m"),
+        Obstacles::Trees { positions } => {
+            let p: Vec<String> = positions.iter().map(|[x, y]| format!("({x:.2}, {y:.2})")).collect();
+            format!("trees at {} m", p.join(", "))
+        }
+    }
 }
 
 pub fn validate(ctx: &Globals, file: &str) -> Result<ExitCode> {
@@ -29,7 +43,7 @@ pub fn validate(ctx: &Globals, file: &str) -> Result<ExitCode> {
             &json!({"valid": true, "name": s.name, "obstacles": serde_json::to_value(&s.obstacles)?}),
         );
     }
-    println!("{file}: valid scenario '{}' ({:?})", s.name, s.obstacles);
+    println!("{file}: valid scenario '{}': {}", s.name, describe(&s.obstacles));
     Ok(ExitCode::SUCCESS)
 }
 

@@ -66,7 +66,7 @@ pub enum Obstacles {
 /// Why a scenario could not be read or is not valid.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario file {path}: {source}")]
+    #[error("cannot read scenario file {path}")]
     Io { path: String, source: std::io::Error },
     /// TOML syntax error or a field of the wrong type / unknown key; `line` and `column`
     /// (1-based) locate it when the parser knows where.
