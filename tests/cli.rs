@@ -25,6 +25,7 @@ fn fails_with(args: &[&str], needle: &str) {
     assert!(stderr.contains(needle), "{args:?}: stderr does not mention '{needle}': {stderr}");
     assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
     assert!(stderr.starts_with("error"), "{args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: more than one line: {stderr}");
 }
 
 fn repo() -> PathBuf {
