@@ -120,12 +120,9 @@ fn dynamics_json_shape_and_physics() {
     let v = json(&["dynamics", "--q", q, "--qd", "0,0,0,0,0.2,-0.1,0", "--u", "0.1,0,0,0,0", "--json"]);
     let d = v["D"].as_array().unwrap();
     assert_eq!(d.len(), 7);
-    for r in 0..7 {
-        for c in 0..7 {
-            // Mass matrix symmetric.
-            assert!((d[r][c].as_f64().unwrap() - d[c][r].as_f64().unwrap()).abs() < 1e-9);
-        }
-    }
+    let entry = |r: usize, c: usize| d[r][c].as_f64().unwrap();
+    let symmetric = (0..7).all(|r| (0..7).all(|c| (entry(r, c) - entry(c, r)).abs() < 1e-9));
+    assert!(symmetric, "mass matrix not symmetric: {d:?}");
     assert_eq!(v["g"].as_array().unwrap().len(), 7);
     assert_eq!(v["bias"].as_array().unwrap().len(), 7);
     assert_eq!(v["qdd_na"].as_array().unwrap().len(), 2);
