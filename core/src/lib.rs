@@ -9,7 +9,9 @@ pub mod collision;
 pub mod dynamics;
 pub mod kinematics;
 pub mod model;
+pub mod planners;
 pub mod scene;
 pub mod spatial;
+pub mod trajectory;
 
 pub use model::{Data, Model};

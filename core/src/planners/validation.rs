@@ -1,0 +1,85 @@
+//! Dense validation of a planned trajectory: exact collision queries and limit checks at
+//! many more points than a planner looked at, so that collisions slipping between its
+//! evaluation points are caught.
+
+use super::Trajectory;
+use crate::collision::CollisionChecker;
+use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
+use crate::model::{ACTUATED, ActuatedVector, Data, Model, NQ};
+
+/// Minimum number of points a trajectory is checked at.
+pub const MIN_VALIDATION_POINTS: usize = 1000;
+
+/// Result of [`validate`]. Ratios are relative to the control-safe limits (1 = at the
+/// limit, > 1 = violated).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Validation {
+    /// Points checked.
+    pub points: usize,
+    /// No crane body touches an obstacle at any checked point.
+    pub collision_free: bool,
+    /// Smallest signed distance over all pairs and points, m (negative = deepest penetration).
+    pub min_clearance: f64,
+    /// Largest position-limit violation, normalised by the joint's range (0 = within).
+    pub max_position_violation: f64,
+    /// max |q̇_i| / q̇_max,i over joints and points.
+    pub max_velocity_ratio: f64,
+    /// max |q̈_i| / q̈_max,i over the actuated joints and intervals.
+    pub max_acceleration_ratio: f64,
+    /// Distance of the final gripper point from the goal's (grapple hanging), m.
+    pub goal_error: f64,
+}
+
+/// Check `traj` densely (at least [`MIN_VALIDATION_POINTS`] points, and every sample)
+/// against the scene of `checker` and the limits of `model`; `goal_qa` is the goal.
+pub fn validate(
+    model: &Model,
+    checker: &mut CollisionChecker,
+    traj: &Trajectory,
+    goal_qa: &ActuatedVector,
+) -> Validation {
+    let mut data = Data::new(model);
+    let limits = &model.limits;
+    let n = MIN_VALIDATION_POINTS.max(traj.len());
+    let duration = traj.duration();
+    let mut distances = Vec::new();
+    let mut v = Validation {
+        points: n,
+        collision_free: true,
+        min_clearance: f64::INFINITY,
+        max_position_violation: 0.0,
+        max_velocity_ratio: 0.0,
+        max_acceleration_ratio: 0.0,
+        goal_error: 0.0,
+    };
+    for i in 0..n {
+        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        let (q, qd) = traj.sample(t);
+        checker.signed_distances_into(model, &mut data, &q, &mut distances);
+        for d in &distances {
+            v.min_clearance = v.min_clearance.min(d.distance);
+        }
+        if !checker.collision_free_at_update() {
+            v.collision_free = false;
+        }
+        let (lo, hi) = limits.position_bounds(&q);
+        for j in 0..NQ {
+            let over = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0) / (hi[j] - lo[j]);
+            v.max_position_violation = v.max_position_violation.max(over);
+            v.max_velocity_ratio = v.max_velocity_ratio.max(qd[j].abs() / limits.velocity[j]);
+        }
+    }
+    for k in 0..traj.len().saturating_sub(1) {
+        let a = traj.acceleration(k);
+        for (i, &j) in ACTUATED.iter().enumerate() {
+            v.max_acceleration_ratio = v.max_acceleration_ratio.max(a[j].abs() / limits.acceleration[i]);
+        }
+    }
+    if let Some(last) = traj.q.last() {
+        forward_kinematics(model, &mut data, last);
+        let end = gripper_position(model, &data);
+        forward_kinematics(model, &mut data, &hanging_configuration(model, goal_qa));
+        v.goal_error = (end - gripper_position(model, &data)).norm();
+    }
+    v
+}
