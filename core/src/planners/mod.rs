@@ -53,10 +53,10 @@ impl Trajectory {
         assert!(!self.is_empty(), "sampling an empty trajectory");
         let last = self.len() - 1;
         let s = (t / self.dt).clamp(0.0, last as f64);
-        let k = (s.floor() as usize).min(last.saturating_sub(1));
-        if last == 0 {
-            return (self.q[0], self.qd[0]);
+        if last == 0 || s >= last as f64 {
+            return (self.q[last], self.qd[last]);
         }
+        let k = s.floor() as usize;
         let tau = (s - k as f64) * self.dt;
         let a = (self.qd[k + 1] - self.qd[k]) / self.dt;
         (self.q[k] + self.qd[k] * tau + a * (0.5 * tau * tau), self.qd[k] + a * tau)
