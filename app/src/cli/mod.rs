@@ -4,6 +4,9 @@
 mod args;
 mod dynamics;
 mod kinematics;
+mod output;
+mod plan;
+mod planners;
 mod scenario;
 
 use anyhow::{Context, Result};
@@ -64,6 +67,9 @@ enum Command {
         #[arg(long, allow_hyphen_values = true, conflicts_with = "q")]
         qa: Option<String>,
     },
+    /// Plan a motion with an expert planner (VP-STO or iLQR-MPC), validate it densely and
+    /// write the trajectory JSON.
+    Plan(plan::PlanArgs),
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -100,6 +106,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Equilibrium { qa } => kinematics::equilibrium(&ctx, &qa),
         Command::Dynamics { q, qd, u } => dynamics::dynamics(&ctx, &q, qd.as_deref(), u.as_deref()),
         Command::Check { scenario, q, qa } => scenario::check(&ctx, &scenario, q.as_deref(), qa.as_deref()),
+        Command::Plan(args) => plan::plan(&ctx, &args),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }

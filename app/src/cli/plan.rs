@@ -91,7 +91,9 @@ fn problem(g: &Globals, a: &PlanArgs) -> Result<Problem> {
     if let Some(h) = a.wall_height {
         match scenario.obstacles {
             Obstacles::None | Obstacles::Wall { .. } => scenario.obstacles = Obstacles::Wall { height: h },
-            Obstacles::Trees { .. } => bail!("--wall-height: scenario '{}' has trees, not a wall", scenario.name),
+            Obstacles::Trees { .. } => {
+                bail!("--wall-height: scenario '{}' has trees, not a wall", scenario.name)
+            }
         }
     }
     if !a.tree.is_empty() {
@@ -120,7 +122,9 @@ fn problem(g: &Globals, a: &PlanArgs) -> Result<Problem> {
             solve_gripper_position(m, &Vector3::from(p), a.q7, Some(&seed)).context("--goal-xyz")?.qa
         }
         (None, None, Some(goal)) => ActuatedVector::from(goal),
-        (None, None, None) => bail!("no goal: give --goal q1,q2,q3,q4,q7 or --goal-xyz X,Y,Z (or goal_qa in the scenario)"),
+        (None, None, None) => {
+            bail!("no goal: give --goal q1,q2,q3,q4,q7 or --goal-xyz X,Y,Z (or goal_qa in the scenario)")
+        }
     };
     let mut checker = CollisionChecker::new(m, &scenario.scene());
     let mut data = Data::new(m);
