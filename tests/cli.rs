@@ -183,3 +183,58 @@ fn scenario_files_are_validated_naming_the_field() {
     fails_with(&["scenario", "validate", "/nonexistent/s.toml"], "/nonexistent/s.toml");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn plan_writes_a_validated_trajectory_file() {
+    let dir = std::env::temp_dir().join(format!("craneplan-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("traj.json");
+    let args =
+        ["plan", "--scenario", "none", "--goal", "1.2,0.4,0.3,1.2,0.5", "--planner", "vpsto", "--seed", "3"];
+    let run = craneplan(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(v["format"], "craneplan.trajectory/1");
+    assert_eq!(v["planner"], "vpsto");
+    let n = v["t"].as_array().unwrap().len();
+    assert!(n > 10);
+    assert_eq!(v["q"].as_array().unwrap().len(), n);
+    assert_eq!(v["qd"][0].as_array().unwrap().len(), 7);
+    assert!(v.get("u").is_none(), "VP-STO outputs no controls");
+    let dt = v["dt"].as_f64().unwrap();
+    assert!((v["duration"].as_f64().unwrap() - dt * (n - 1) as f64).abs() < 1e-9);
+    let val = &v["validation"];
+    assert_eq!(val["collision_free"], true);
+    assert!(val["max_velocity_ratio"].as_f64().unwrap() <= 1.0 + 1e-6);
+    assert!(val["goal_error"].as_f64().unwrap() < 0.01);
+    // Starts at the start pose, ends at rest at the goal.
+    let last = v["q"][n - 1].as_array().unwrap();
+    assert!((last[0].as_f64().unwrap() - 1.2).abs() < 1e-6);
+    let first = v["qd"][0].as_array().unwrap();
+    assert!(first.iter().all(|x| x.as_f64().unwrap().abs() < 1e-9));
+
+    // Bad requests fail clearly and leave the earlier file untouched.
+    let before = std::fs::read(&out).unwrap();
+    let o = out.to_str().unwrap();
+    fails_with(&["plan", "--goal-xyz", "30,0,2", "--planner", "vpsto", "--out", o], "reach");
+    fails_with(&["plan", "--goal", "0,0,-0.9,2.2,0", "--planner", "ilqr", "--out", o], "collision");
+    fails_with(&["plan", "--goal", "0,9,0,0,0", "--planner", "ilqr", "--out", o], "q2");
+    fails_with(&["plan", "--planner", "ilqr", "--out", o], "no goal");
+    fails_with(
+        &[
+            "plan",
+            "--scenario",
+            "trees",
+            "--wall-height",
+            "1",
+            "--goal",
+            "1,0.4,0.3,1,0",
+            "--planner",
+            "vpsto",
+        ],
+        "--wall-height",
+    );
+    fails_with(&["plan", "--wall-height", "7", "--goal", "1,0.4,0.3,1,0", "--planner", "vpsto"], "height");
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,1 +1,664 @@
-//! (under construction)
+//! VP-STO (thesis §2.1; Jankowski et al., ICRA 2023): CMA-ES over the free via-points of a
+//! clamped cubic spline ([`crate::trajectory`]); each candidate's duration is the closed-form
+//! minimum from the velocity and acceleration limits at K phases, its cost that duration
+//! plus penalties.
+//!
+//! The search runs in the whitened coordinates of the minimum-acceleration prior
+//! ([`MinAccelerationPrior`]): via-points of joint `j` are `p_j = μ_j + L x_j`, so that
+//! CMA-ES starts from an isotropic distribution that already prefers smooth motions (as the
+//! reference implementation does). The population is rolled out with one matrix product
+//! per quantity: positions, phase velocities and phase accelerations at the K phases of all
+//! candidates.
+//!
+//! [`ViaPointSpace`] + [`optimize`] are generic in the number of joints (used by the
+//! reference-mirror point-robot benchmark); [`plan`] is the crane planner.
+
+pub mod cmaes;
+
+use crate::collision::CollisionChecker;
+use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
+use crate::planners::validation::{Validation, validate};
+use crate::planners::{StopReason, Trajectory};
+use crate::trajectory::{HangingOffset, MinAccelerationPrior, Spline, SplineBasis, crane_trajectory};
+use cmaes::{Cmaes, CmaesOptions};
+use nalgebra::{DMatrix, DMatrixView};
+
+/// Search space of one VP-STO problem: `D` joints, `N` knots (start, N−2 free via-points,
+/// goal), `K` evaluation phases. Candidate vectors are whitened and joint-major:
+/// `x[j·(N−2) + i]` belongs to via-point `i` of joint `j`.
+#[derive(Clone, Debug)]
+pub struct ViaPointSpace {
+    pub dof: usize,
+    pub n_knots: usize,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    pub v_max: Vec<f64>,
+    pub a_max: Vec<f64>,
+    pub basis: SplineBasis,
+    pub prior: MinAccelerationPrior,
+    /// Whitened bases `Φ_p L` (K × (N−2)) of position, phase velocity, phase acceleration.
+    w: [DMatrix<f64>; 3],
+    /// Constant parts (K × D): boundary knots plus the prior mean.
+    c: [DMatrix<f64>; 3],
+}
+
+/// Positions, phase velocities and phase accelerations at the K phases of a population
+/// (each K × (D·λ), column `k·D + j` = candidate k, joint j).
+#[derive(Clone, Debug)]
+pub struct Rollouts {
+    pub dof: usize,
+    pub pos: DMatrix<f64>,
+    pub vel: DMatrix<f64>,
+    pub acc: DMatrix<f64>,
+}
+
+/// max |v| over a slice, four independent lanes (vectorises; no NaN handling needed for
+/// finite rollouts).
+fn abs_max(xs: &[f64]) -> f64 {
+    let mut m = [0.0f64; 4];
+    let mut chunks = xs.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            let a = c[l].abs();
+            m[l] = if a > m[l] { a } else { m[l] };
+        }
+    }
+    for &v in chunks.remainder() {
+        let a = v.abs();
+        m[0] = if a > m[0] { a } else { m[0] };
+    }
+    m[0].max(m[1]).max(m[2].max(m[3]))
+}
+
+impl Rollouts {
+    fn column(m: &DMatrix<f64>, c: usize) -> &[f64] {
+        let k = m.nrows();
+        &m.as_slice()[c * k..(c + 1) * k]
+    }
+
+    /// Closed-form minimal duration of candidate `cand` (see [`crate::trajectory::min_duration`]).
+    pub fn duration(&self, cand: usize, v_max: &[f64], a_max: &[f64]) -> f64 {
+        let (mut tv, mut ta2): (f64, f64) = (0.0, 0.0);
+        for j in 0..self.dof {
+            let c = cand * self.dof + j;
+            tv = tv.max(abs_max(Self::column(&self.vel, c)) / v_max[j]);
+            ta2 = ta2.max(abs_max(Self::column(&self.acc, c)) / a_max[j]);
+        }
+        tv.max(ta2.sqrt())
+    }
+
+    /// Number of limit violations of candidate `cand` with duration `t` at the K phases
+    /// (|q̇| > v_max or |q̈| > a_max beyond rounding), over points and joints. Joints whose
+    /// largest value is within the limit are skipped without counting (with `t` from
+    /// [`Self::duration`] that is all of them).
+    pub fn violations(&self, cand: usize, t: f64, v_max: &[f64], a_max: &[f64]) -> usize {
+        let mut n = 0;
+        let tol = 1.0 + 1e-9;
+        for j in 0..self.dof {
+            let c = cand * self.dof + j;
+            let (vl, al) = (v_max[j] * t * tol, a_max[j] * t * t * tol);
+            let (v, a) = (Self::column(&self.vel, c), Self::column(&self.acc, c));
+            if abs_max(v) > vl {
+                n += v.iter().filter(|x| x.abs() > vl).count();
+            }
+            if abs_max(a) > al {
+                n += a.iter().filter(|x| x.abs() > al).count();
+            }
+        }
+        n
+    }
+
+    /// Positions of candidate `cand`, joint `j`, at the K phases.
+    pub fn positions(&self, cand: usize, j: usize) -> &[f64] {
+        Self::column(&self.pos, cand * self.dof + j)
+    }
+
+    /// Position of candidate `cand`, joint `j`, at phase index `k`.
+    pub fn position(&self, cand: usize, k: usize, j: usize) -> f64 {
+        self.pos[(k, cand * self.dof + j)]
+    }
+}
+
+impl ViaPointSpace {
+    pub fn new(start: &[f64], goal: &[f64], v_max: &[f64], a_max: &[f64], n_knots: usize, k: usize) -> Self {
+        Self::with_phases(start, goal, v_max, a_max, n_knots, &crate::trajectory::uniform_phases(k), k)
+    }
+
+    /// As [`Self::new`] but evaluated at arbitrary `phases`, with the prior (whitening) of
+    /// `k_prior` uniform phases — the same whitened coordinates as `new(…, k_prior)`.
+    pub fn with_phases(
+        start: &[f64],
+        goal: &[f64],
+        v_max: &[f64],
+        a_max: &[f64],
+        n_knots: usize,
+        phases: &[f64],
+        k_prior: usize,
+    ) -> Self {
+        let dof = start.len();
+        assert!(goal.len() == dof && v_max.len() == dof && a_max.len() == dof, "dimension mismatch");
+        assert!(n_knots >= 3, "need at least one free via-point");
+        let prior = MinAccelerationPrior::new(&SplineBasis::uniform(n_knots, k_prior));
+        let basis = SplineBasis::new(n_knots, phases);
+        let k = phases.len();
+        let nv = n_knots - 2;
+        let mats = [&basis.pos, &basis.vel, &basis.acc];
+        let w = mats.map(|m| m.columns(1, nv) * &prior.chol);
+        let c = mats.map(|m| {
+            DMatrix::from_fn(k, dof, |r, j| {
+                let (q0, qt) = (start[j], goal[j]);
+                let mut s = m[(r, 0)] * q0 + m[(r, n_knots - 1)] * qt;
+                for i in 0..nv {
+                    s += m[(r, i + 1)] * (q0 + (qt - q0) * prior.mean_shape[i]);
+                }
+                s
+            })
+        });
+        ViaPointSpace {
+            dof,
+            n_knots,
+            start: start.to_vec(),
+            goal: goal.to_vec(),
+            v_max: v_max.to_vec(),
+            a_max: a_max.to_vec(),
+            basis,
+            prior,
+            w,
+            c,
+        }
+    }
+
+    /// Dimension of the search space, `D·(N−2)`.
+    pub fn dim(&self) -> usize {
+        self.dof * (self.n_knots - 2)
+    }
+
+    fn prior_mean(&self, j: usize, i: usize) -> f64 {
+        self.start[j] + (self.goal[j] - self.start[j]) * self.prior.mean_shape[i]
+    }
+
+    /// Via-points (`via[i][j]`) of whitened candidate `x`.
+    pub fn via_points(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let nv = self.n_knots - 2;
+        let mut via = vec![vec![0.0; self.dof]; nv];
+        for j in 0..self.dof {
+            let xj = &x[j * nv..(j + 1) * nv];
+            for (i, v) in via.iter_mut().enumerate() {
+                v[j] = self.prior_mean(j, i) + (0..=i).map(|l| self.prior.chol[(i, l)] * xj[l]).sum::<f64>();
+            }
+        }
+        via
+    }
+
+    /// Whitened coordinates of given via-points (inverse of [`Self::via_points`]).
+    pub fn whiten(&self, via: &[Vec<f64>]) -> Vec<f64> {
+        let nv = self.n_knots - 2;
+        let mut x = vec![0.0; self.dim()];
+        for j in 0..self.dof {
+            for i in 0..nv {
+                x[j * nv + i] =
+                    (0..nv).map(|l| self.prior.chol_inv[(i, l)] * (via[l][j] - self.prior_mean(j, l))).sum();
+            }
+        }
+        x
+    }
+
+    /// Whitened coordinates of the straight line from start to goal (via-points equally
+    /// spaced on it).
+    pub fn straight_line(&self) -> Vec<f64> {
+        let nv = self.n_knots - 2;
+        let via: Vec<Vec<f64>> = (1..=nv)
+            .map(|i| {
+                let s = i as f64 / (self.n_knots - 1) as f64;
+                (0..self.dof).map(|j| self.start[j] + (self.goal[j] - self.start[j]) * s).collect()
+            })
+            .collect();
+        self.whiten(&via)
+    }
+
+    /// The spline of whitened candidate `x`.
+    pub fn spline(&self, x: &[f64]) -> Spline {
+        Spline::through(&self.start, &self.via_points(x), &self.goal)
+    }
+
+    /// Roll out a population (λ × dim, row per candidate) at the K phases.
+    pub fn rollout(&self, pop: &[f64]) -> Rollouts {
+        let nv = self.n_knots - 2;
+        let cols = pop.len() / nv;
+        let x = DMatrixView::from_slice(pop, nv, cols);
+        let k = self.basis.len();
+        let roll = |q: usize| {
+            let mut m = &self.w[q] * x;
+            let c = self.c[q].as_slice();
+            for (col, out) in m.as_mut_slice().chunks_exact_mut(k).enumerate() {
+                let j = col % self.dof;
+                for (o, v) in out.iter_mut().zip(&c[j * k..(j + 1) * k]) {
+                    *o += v;
+                }
+            }
+            m
+        };
+        let (pos, vel, acc) = (roll(0), roll(1), roll(2));
+        Rollouts { dof: self.dof, pos, vel, acc }
+    }
+}
+
+/// Result of [`optimize`].
+#[derive(Clone, Debug)]
+pub struct OptimizeResult {
+    /// Best whitened candidate and its cost.
+    pub x: Vec<f64>,
+    pub cost: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub stop: StopReason,
+}
+
+/// Minimise `cost(rollouts, candidate) -> f64` over `space` from whitened `x0` with
+/// CMA-ES. With `parallel` (and the `parallel` feature) the candidates of a generation are
+/// costed on the rayon pool; `cost` then runs concurrently and must be `Sync`.
+pub fn optimize<F>(
+    space: &ViaPointSpace,
+    x0: &[f64],
+    options: CmaesOptions,
+    parallel: bool,
+    cost: F,
+) -> OptimizeResult
+where
+    F: Fn(&Rollouts, usize) -> f64 + Sync,
+{
+    let es = Cmaes::new(x0, options);
+    let r = es.minimize(|pop, out| {
+        let ro = space.rollout(pop);
+        eval_all(&ro, out, parallel, &cost);
+    });
+    OptimizeResult {
+        x: r.x_best,
+        cost: r.f_best,
+        iterations: r.iterations,
+        evaluations: r.evaluations,
+        stop: r.stop,
+    }
+}
+
+#[cfg(feature = "parallel")]
+fn eval_all<F: Fn(&Rollouts, usize) -> f64 + Sync>(ro: &Rollouts, out: &mut [f64], parallel: bool, cost: &F) {
+    if parallel {
+        use rayon::prelude::*;
+        out.par_iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
+    } else {
+        out.iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
+    }
+}
+
+#[cfg(not(feature = "parallel"))]
+fn eval_all<F: Fn(&Rollouts, usize) -> f64 + Sync>(
+    ro: &Rollouts,
+    out: &mut [f64],
+    _parallel: bool,
+    cost: &F,
+) {
+    out.iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
+}
+
+/// Settings of the crane planner (defaults: thesis Table 4.2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VpstoSettings {
+    /// Joints D (the 5 actuated ones; fixed).
+    pub dof: usize,
+    /// Knots N including start and goal.
+    pub n_knots: usize,
+    /// Population M.
+    pub population: usize,
+    /// Evaluation phases K.
+    pub eval_points: usize,
+    /// CMA-ES generation cap.
+    pub max_iterations: usize,
+    /// Convergence: stop when the best cost of the last `stall_iterations` generations
+    /// improved by less than `tol_cost` (s) and the best candidate is collision-free.
+    pub stall_iterations: usize,
+    pub tol_cost: f64,
+    /// Initial CMA-ES step size in whitened coordinates.
+    pub sigma0: f64,
+    /// Penalty per colliding evaluation point (plus `depth_penalty` per metre of depth).
+    pub collision_penalty: f64,
+    pub depth_penalty: f64,
+    /// Penalty per unit of normalised position-limit violation, summed over points.
+    pub limit_penalty: f64,
+    /// Refinement rounds against collisions between the evaluation points, and the
+    /// generation cap of each.
+    pub refine_rounds: usize,
+    pub refine_iterations: usize,
+    /// Sampling step of the returned trajectory, s.
+    pub dt: f64,
+    pub seed: u64,
+    /// Evaluate the population on the rayon pool (ignored without the `parallel` feature).
+    pub parallel: bool,
+}
+
+impl Default for VpstoSettings {
+    fn default() -> Self {
+        VpstoSettings {
+            dof: NA,
+            n_knots: 10,
+            population: 50,
+            eval_points: 100,
+            max_iterations: 100,
+            stall_iterations: 15,
+            tol_cost: 1e-3,
+            sigma0: 0.5,
+            collision_penalty: 100.0,
+            depth_penalty: 1000.0,
+            limit_penalty: 100.0,
+            refine_rounds: 4,
+            refine_iterations: 25,
+            dt: 0.02,
+            seed: 1,
+            parallel: true,
+        }
+    }
+}
+
+/// Result of [`plan`].
+#[derive(Clone, Debug)]
+pub struct VpstoResult {
+    /// The 8 free via-points `[q1 q2 q3 q4 q7]`.
+    pub via_points: Vec<ActuatedVector>,
+    pub trajectory: Trajectory,
+    /// Duration T, s.
+    pub duration: f64,
+    /// Cost of the returned candidate (T when penalty-free).
+    pub cost: f64,
+    pub iterations: usize,
+    pub stop: StopReason,
+    /// Wall-clock compute time, s (excluding the dense validation).
+    pub compute_time_s: f64,
+    pub validation: Validation,
+}
+
+/// Cost of one crane candidate with its own scratch.
+fn crane_cost(
+    model: &Model,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    ro: &Rollouts,
+    cand: usize,
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+) -> f64 {
+    let limits = &model.limits;
+    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
+    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
+    let t = ro.duration(cand, &v_max, &a_max);
+    let k_pts = ro.pos.nrows();
+    let mut penalty = 0.0;
+    for k in 0..k_pts {
+        let qa = ActuatedVector::from_fn(|j, _| ro.position(cand, k, j));
+        let q = hanging.configuration(&qa);
+        let (lo, hi) = limits.position_bounds(&q);
+        for &i in &ACTUATED {
+            let over = (lo[i] - q[i]).max(q[i] - hi[i]).max(0.0) / (hi[i] - lo[i]);
+            penalty += settings.limit_penalty * over;
+        }
+        if !checker.collision_free(model, data, &q) {
+            let (depth, _) = checker.penetration_depth(model, data, &q);
+            penalty += settings.collision_penalty + settings.depth_penalty * depth;
+        }
+    }
+    t + penalty / k_pts as f64 * 10.0
+}
+
+/// Plan a crane motion from actuated start `start` to `goal` among the obstacles of
+/// `checker` (its scene), with the grapple at its hanging value; the result is densely
+/// validated.
+pub fn plan(
+    model: &Model,
+    checker: &CollisionChecker,
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    settings: &VpstoSettings,
+) -> VpstoResult {
+    let t0 = std::time::Instant::now();
+    let hanging = HangingOffset::new(model);
+    let limits = &model.limits;
+    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
+    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
+    let space = ViaPointSpace::new(
+        start.as_slice(),
+        goal.as_slice(),
+        &v_max,
+        &a_max,
+        settings.n_knots,
+        settings.eval_points,
+    );
+    let x0 = initial_guess(model, checker, &space, settings, &hanging);
+    let (mut xb, mut fb, mut iterations, stop) = search(
+        model,
+        checker,
+        &space,
+        &x0,
+        settings,
+        &hanging,
+        settings.sigma0,
+        settings.max_iterations,
+        settings.seed,
+    );
+    // Refinement: collisions that slip between the K phases are found by a dense check
+    // (1000 phases, exact collision query) and their phases (with neighbours) join the
+    // evaluation set; a short search continues from the best candidate. Same whitening.
+    let mut phases = space.basis.phases.clone();
+    let mut stop = stop;
+    for round in 0..settings.refine_rounds {
+        let spline = space.spline(&xb);
+        let extra = colliding_phases(model, checker, &spline, &hanging, 1000);
+        if extra.is_empty() {
+            break;
+        }
+        phases.extend(extra);
+        phases.sort_by(f64::total_cmp);
+        phases.dedup();
+        let refined = ViaPointSpace::with_phases(
+            start.as_slice(),
+            goal.as_slice(),
+            &v_max,
+            &a_max,
+            settings.n_knots,
+            &phases,
+            settings.eval_points,
+        );
+        let (x, f, it, _) = search(
+            model,
+            checker,
+            &refined,
+            &xb,
+            settings,
+            &hanging,
+            settings.sigma0 * 0.2,
+            settings.refine_iterations,
+            settings.seed + 1 + round as u64,
+        );
+        xb = x;
+        fb = f;
+        iterations += it;
+        stop = StopReason {
+            key: stop.key,
+            detail: format!(
+                "{}; refined {} time(s) against collisions between evaluation points",
+                stop.detail,
+                round + 1
+            ),
+        };
+    }
+    let spline = space.spline(&xb);
+    let t = {
+        let one = space.rollout(&xb);
+        one.duration(0, &v_max, &a_max)
+    };
+    let trajectory = crane_trajectory(&spline, t, settings.dt, &hanging);
+    let compute_time_s = t0.elapsed().as_secs_f64();
+    let mut vc = checker.clone();
+    let validation = validate(model, &mut vc, &trajectory, goal);
+    VpstoResult {
+        via_points: space.via_points(&xb).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
+        trajectory,
+        duration: t,
+        cost: fb,
+        iterations,
+        stop,
+        compute_time_s,
+        validation,
+    }
+}
+
+/// Phases (of `n` uniform ones, with both neighbours) where the spline's configuration,
+/// grapple hanging, collides.
+fn colliding_phases(
+    model: &Model,
+    checker: &CollisionChecker,
+    spline: &Spline,
+    hanging: &HangingOffset,
+    n: usize,
+) -> Vec<f64> {
+    let mut c = checker.clone();
+    let mut d = Data::new(model);
+    let mut out = Vec::new();
+    for i in 0..n {
+        let s = i as f64 / (n - 1) as f64;
+        let (p, _, _) = spline.eval(s);
+        let qa = ActuatedVector::from_iterator(p.iter().copied());
+        if !c.collision_free(model, &mut d, &hanging.configuration(&qa)) {
+            for k in [i.saturating_sub(1), i, (i + 1).min(n - 1)] {
+                out.push(k as f64 / (n - 1) as f64);
+            }
+        }
+    }
+    out
+}
+
+/// One CMA-ES search over `space` from `x0`: (best x, its cost, generations, stop reason).
+#[allow(clippy::too_many_arguments)]
+fn search(
+    model: &Model,
+    checker: &CollisionChecker,
+    space: &ViaPointSpace,
+    x0: &[f64],
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    sigma0: f64,
+    max_iterations: usize,
+    seed: u64,
+) -> (Vec<f64>, f64, usize, StopReason) {
+    let options = CmaesOptions {
+        popsize: Some(settings.population),
+        sigma0,
+        max_iterations,
+        tol_fun: 1e-9,
+        tol_x: 1e-9,
+        tol_fun_hist: None,
+        active: true,
+        seed,
+    };
+    // Scratch (checker + Data) pooled across the rayon workers: each task takes one (or
+    // clones the template once) and returns it.
+    let scratch = std::sync::Mutex::new(Vec::<(CollisionChecker, Data)>::new());
+    let cost = |ro: &Rollouts, cand: usize| {
+        let mut s = scratch.lock().unwrap().pop().unwrap_or_else(|| (checker.clone(), Data::new(model)));
+        let c = crane_cost(model, settings, hanging, ro, cand, &mut s.0, &mut s.1);
+        scratch.lock().unwrap().push(s);
+        c
+    };
+    let mut es = Cmaes::new(x0, options);
+    let mut values = vec![0.0; settings.population];
+    let mut best_hist: Vec<f64> = Vec::new();
+    let stop = loop {
+        if let Some(s) = es.stop() {
+            break s;
+        }
+        let pop = es.ask().to_vec();
+        let ro = space.rollout(&pop);
+        eval_all(&ro, &mut values, settings.parallel, &cost);
+        es.tell(&values);
+        let (_, fb) = es.best();
+        best_hist.push(fb);
+        let n = best_hist.len();
+        if n > settings.stall_iterations
+            && best_hist[n - 1 - settings.stall_iterations] - fb < settings.tol_cost
+            && is_penalty_free(space, es.best().0, model, checker, hanging)
+        {
+            break StopReason {
+                key: "converged",
+                detail: format!(
+                    "best duration improved by < {:.0e} s over {} generations (after {n})",
+                    settings.tol_cost, settings.stall_iterations
+                ),
+            };
+        }
+    };
+    let (xb, fb) = es.best();
+    (xb.to_vec(), fb, es.generation(), stop)
+}
+
+/// Initial CMA-ES mean: the cheapest of the straight line (thesis), a "boom first, slew
+/// later" staggering, and a "lift, slew, lower" shape that raises the inner boom (q2) on the
+/// way — the start has the grapple low over the truck bed between its stake walls, where a
+/// straight line often sweeps the grapple through a wall. All three are via-point vectors
+/// inside the position limits; CMA-ES refines from the best.
+fn initial_guess(
+    model: &Model,
+    checker: &CollisionChecker,
+    space: &ViaPointSpace,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+) -> Vec<f64> {
+    let nv = space.n_knots - 2;
+    let (lo, hi) = (&model.limits.position_lower, &model.limits.position_upper);
+    let mk = |f: &dyn Fn(usize, f64) -> f64| -> Vec<Vec<f64>> {
+        (1..=nv)
+            .map(|i| {
+                let s = i as f64 / (space.n_knots - 1) as f64;
+                (0..space.dof)
+                    .map(|j| {
+                        let (a, b) = (space.start[j], space.goal[j]);
+                        let k = ACTUATED[j];
+                        (a + (b - a) * f(j, s)).clamp(lo[k], hi[k])
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let straight = mk(&|_, s| s);
+    let staggered = mk(&|j, s| if j == 0 { ((s - 0.3) / 0.7).clamp(0.0, 1.0) } else { (s / 0.6).min(1.0) });
+    let mut lift = mk(&|j, s| if j == 0 { ((s - 0.2) / 0.6).clamp(0.0, 1.0) } else { s });
+    for (i, v) in lift.iter_mut().enumerate() {
+        let s = (i + 1) as f64 / (space.n_knots - 1) as f64;
+        let bump = 0.35 * (std::f64::consts::PI * s).sin();
+        v[1] = (v[1] + bump).clamp(lo[1], hi[1]);
+    }
+    let mut c = checker.clone();
+    let mut d = Data::new(model);
+    let mut best = (f64::INFINITY, Vec::new());
+    for via in [straight, staggered, lift] {
+        let x = space.whiten(&via);
+        let ro = space.rollout(&x);
+        let cost = crane_cost(model, settings, hanging, &ro, 0, &mut c, &mut d);
+        if cost < best.0 {
+            best = (cost, x);
+        }
+    }
+    best.1
+}
+
+fn is_penalty_free(
+    space: &ViaPointSpace,
+    x: &[f64],
+    model: &Model,
+    checker: &CollisionChecker,
+    hanging: &HangingOffset,
+) -> bool {
+    let ro = space.rollout(x);
+    let mut c = checker.clone();
+    let mut d = Data::new(model);
+    let settings = VpstoSettings::default();
+    let t = ro.duration(0, &space.v_max, &space.a_max);
+    (crane_cost(model, &settings, hanging, &ro, 0, &mut c, &mut d) - t).abs() < 1e-12
+}

@@ -1,0 +1,141 @@
+//! Reference-mirror benchmark (issue 3, "Must reach"): VP-STO on a 5-DoF point robot,
+//! q0 = 0 → qT = 1, velocity limits [1, 1, 1, 0.8, 0.8], acceleration limits [4, 4, 4, 6, 6],
+//! an axis-aligned box centred at 0.5 with half-extent 0.25 in every joint, cost
+//! T + 1000·(points in the box)/K + 1000·(limit violations)/(D·K), λ = 50, 8 free
+//! via-points, K = 100, 1000 generations, seeds 1–5; single-threaded.
+//!
+//! `cargo bench -p craneplan --bench vpsto` prints a table (CPU time per plan, final T).
+//! With `crane` as an argument it also plans crane motions for sampled goals per scenario.
+
+use craneplan::planners::vpsto::cmaes::CmaesOptions;
+use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, optimize};
+use std::time::Instant;
+
+/// Returns (final T, cost, CPU seconds, generations, stop key).
+fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, usize, &'static str) {
+    let space = ViaPointSpace::new(
+        &[0.0; 5],
+        &[1.0; 5],
+        &[1.0, 1.0, 1.0, 0.8, 0.8],
+        &[4.0, 4.0, 4.0, 6.0, 6.0],
+        10,
+        100,
+    );
+    let opts = CmaesOptions {
+        popsize: Some(50),
+        sigma0: 0.5,
+        max_iterations: iterations,
+        tol_fun: 1e-6,
+        tol_x: 1e-11,
+        tol_fun_hist: hist,
+        active: true,
+        seed,
+    };
+    let t0 = cpu_time();
+    let cost = |ro: &Rollouts, c: usize| {
+        let t = ro.duration(c, &space.v_max, &space.a_max);
+        let k_pts = ro.pos.nrows();
+        let inside =
+            (0..k_pts).filter(|&k| (0..5).all(|j| (ro.position(c, k, j) - 0.5).abs() < 0.25)).count();
+        let viol = ro.violations(c, t, &space.v_max, &space.a_max);
+        t + 1000.0 * inside as f64 / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
+    };
+    let r = optimize(&space, &vec![0.0; space.dim()], opts, false, cost);
+    let cpu = cpu_time() - t0;
+    let ro = space.rollout(&r.x);
+    let t = ro.duration(0, &space.v_max, &space.a_max);
+    (t, r.cost, cpu, r.iterations, r.stop.key)
+}
+
+/// Process CPU time, s (falls back to wall time where /proc is missing).
+fn cpu_time() -> f64 {
+    if let Ok(s) = std::fs::read_to_string("/proc/self/stat") {
+        let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+        if f.len() > 13 {
+            let ticks: f64 = f[11].parse::<f64>().unwrap_or(0.0) + f[12].parse::<f64>().unwrap_or(0.0);
+            return ticks / 100.0;
+        }
+    }
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    println!("reference mirror: 5-DoF point robot, box obstacle, λ = 50, K = 100, 1000 generations");
+    println!(
+        "{:>4} {:>9} {:>9} {:>10} {:>10} {:>6} {:>14}",
+        "seed", "T [s]", "cost", "CPU [ms]", "wall [ms]", "gens", "stop"
+    );
+    let mut ts = Vec::new();
+    let mut cpus = Vec::new();
+    let hist = if args.iter().any(|a| a == "full") { None } else { Some(1e-6) };
+    println!("stop rules: iteration cap 1000, tolfun 1e-6, tolfunhist {hist:?} (`full` turns it off)");
+    for seed in 1..=5 {
+        let w = Instant::now();
+        let (t, c, cpu, gens, stop) = mirror(seed, 1000, hist);
+        let wall = w.elapsed().as_secs_f64();
+        println!("{seed:>4} {t:>9.4} {c:>9.4} {:>10.1} {:>10.1} {gens:>6} {stop:>14}", cpu * 1e3, wall * 1e3);
+        ts.push(t);
+        cpus.push(wall);
+    }
+    ts.sort_by(f64::total_cmp);
+    cpus.sort_by(f64::total_cmp);
+    println!("median T {:.4} s, median wall (single thread) {:.1} ms", ts[2], cpus[2] * 1e3);
+    if args.iter().any(|a| a == "crane") {
+        crane();
+    }
+}
+
+fn crane() {
+    use craneplan::Model;
+    use craneplan::collision::CollisionChecker;
+    use craneplan::planners::goals::GoalSampler;
+    use craneplan::planners::vpsto::{VpstoSettings, plan};
+    use craneplan::scene::Scenario;
+    let n: usize = std::env::var("VPSTO_GOALS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
+    let model = Model::default_crane();
+    for name in ["none", "wall", "trees"] {
+        let scenario = Scenario::builtin(name).expect("builtin scenario");
+        let scene = scenario.scene();
+        let checker = CollisionChecker::new(&model, &scene);
+        let mut goals = GoalSampler::new(&model, &scene, 42);
+        let start = scenario.start_qa_or_default(&model);
+        let mut times = Vec::new();
+        let mut free = 0;
+        let mut durs = Vec::new();
+        for i in 0..n {
+            let goal = goals.sample().expect("goal");
+            let mut s = VpstoSettings { seed: i as u64 + 1, ..VpstoSettings::default() };
+            if let Some(v) = std::env::var("VPSTO_SIGMA").ok().and_then(|v| v.parse().ok()) {
+                s.sigma0 = v;
+            }
+            if let Some(v) = std::env::var("VPSTO_ITERS").ok().and_then(|v| v.parse().ok()) {
+                s.max_iterations = v;
+            }
+            let r = plan(&model, &checker, &start, &goal, &s);
+            times.push(r.compute_time_s);
+            durs.push(r.duration);
+            if r.validation.collision_free {
+                free += 1;
+            }
+            eprintln!(
+                "{name} goal {i}: T {:.2} s, {:.3} s, {} gens, {}, collision-free {}, min clearance {:.3}",
+                r.duration,
+                r.compute_time_s,
+                r.iterations,
+                r.stop.key,
+                r.validation.collision_free,
+                r.validation.min_clearance
+            );
+        }
+        times.sort_by(f64::total_cmp);
+        durs.sort_by(f64::total_cmp);
+        println!(
+            "crane {name}: {n} goals, median compute {:.3} s (max {:.3}), median T {:.2} s, collision-free {free}/{n}",
+            times[n / 2],
+            times[n - 1],
+            durs[n / 2]
+        );
+    }
+}

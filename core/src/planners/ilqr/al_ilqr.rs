@@ -1,0 +1,643 @@
+//! iLQR on the augmented Lagrangian (thesis eq. 2.6), with the dual and penalty updates of
+//! ALTRO (Howell, Jackson, Manchester 2019):
+//!
+//! * stage cost `ℓ_k = ½ e_xᵀ Q e_x + ½ uᵀ R u`, terminal `½ e_xᵀ Q_N e_x` (Table 4.3,
+//!   state order `[q1..q7, q̇1..q̇7]`, `u_d = 0`, `L_xu = 0`);
+//! * augmented term per row `λ c + ½ I_μ c²` where `I_μ = 0` for an inactive row
+//!   (`c < 0` and `λ = 0`), else `μ`;
+//! * inner loop: iLQR (Gauss–Newton constraint Hessians `μ ∇c ∇cᵀ`), control-Hessian
+//!   regularisation `ρ I` increased on a failed Cholesky or a failed line search,
+//!   backtracking line search with an Armijo-type acceptance on the expected decrease;
+//! * outer loop: `λ ← max(0, λ + μ c)`, `μ ← min(φ μ, μ_max)`, until the largest violation
+//!   is below the tolerance.
+
+use super::constraints::{ConstraintRow, ConstraintSettings, Constraints};
+use super::{ControlMatrix, StateMatrix, linearize};
+use crate::dynamics::{NX, State, state_at_rest, step};
+use crate::kinematics::hanging_configuration;
+use crate::model::{ActuatedVector, Data, Model, NA};
+use crate::planners::StopReason;
+use crate::scene::Scene;
+use nalgebra::{SMatrix, SVector};
+use num_dual::Dual64;
+
+const NZ: usize = NX + NA;
+type ZVector = SVector<f64, NZ>;
+type ZMatrix = SMatrix<f64, NZ, NZ>;
+type Gain = SMatrix<f64, NA, NX>;
+
+/// Diagonal cost weights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostWeights {
+    /// Diagonal of `L_xx,k`.
+    pub state: State,
+    /// Diagonal of `L_xx,N`.
+    pub terminal: State,
+    /// Diagonal of `L_uu,k`.
+    pub control: ActuatedVector,
+}
+
+impl CostWeights {
+    /// Table 4.3 in natural state order: 0.1 on the 7 positions, 1e-5 on q̇1..q̇4 and q̇7,
+    /// 1e-2 on q̇5, q̇6; terminal 10·I; R = 0.1·I.
+    pub fn table_4_3() -> Self {
+        let mut state = State::from_element(1e-5);
+        for i in 0..7 {
+            state[i] = 0.1;
+        }
+        state[7 + 4] = 1e-2;
+        state[7 + 5] = 1e-2;
+        CostWeights { state, terminal: State::from_element(10.0), control: ActuatedVector::from_element(0.1) }
+    }
+}
+
+impl Default for CostWeights {
+    fn default() -> Self {
+        Self::table_4_3()
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IlqrSettings {
+    /// Horizon N (controls), steps of `model.sampling_time`.
+    pub horizon: usize,
+    /// Cap on inner iLQR iterations per outer (dual) iteration.
+    pub max_inner: usize,
+    /// Cap on outer iterations.
+    pub max_outer: usize,
+    /// Cap on all iLQR iterations of one solve.
+    pub max_iterations: usize,
+    /// Inner loop stops when the relative AL-cost decrease is below this.
+    pub cost_tolerance: f64,
+    /// Converged when every constraint value is below this (m, rad, rad/s, …).
+    pub constraint_tolerance: f64,
+    pub penalty_initial: f64,
+    /// φ of the penalty update μ ← φ μ.
+    pub penalty_scale: f64,
+    pub penalty_max: f64,
+    /// Cap on the multipliers (ALTRO's `dual_max`).
+    pub dual_max: f64,
+    pub regularization_initial: f64,
+    pub regularization_min: f64,
+    pub regularization_max: f64,
+    pub regularization_factor: f64,
+    /// Backtracking steps α = 1, ½, ¼, …
+    pub line_search_steps: usize,
+    /// Accept a step when the actual decrease ≥ this × the expected decrease.
+    pub armijo: f64,
+    pub constraints: ConstraintSettings,
+    /// Forward-pass guard against tunnelling through thin obstacles: reject a step in
+    /// which a collision row grows by more than this beyond max(old, 0) to above it, m.
+    pub max_penetration_increase: f64,
+}
+
+impl Default for IlqrSettings {
+    fn default() -> Self {
+        IlqrSettings {
+            horizon: 80,
+            max_inner: 30,
+            max_outer: 12,
+            max_iterations: 150,
+            cost_tolerance: 1e-4,
+            constraint_tolerance: 1e-3,
+            penalty_initial: 100.0,
+            penalty_scale: 10.0,
+            penalty_max: 1e8,
+            dual_max: 1e4,
+            regularization_initial: 1e-6,
+            regularization_min: 1e-8,
+            regularization_max: 1e8,
+            regularization_factor: 10.0,
+            line_search_steps: 10,
+            armijo: 1e-4,
+            constraints: ConstraintSettings::default(),
+            max_penetration_increase: 0.03,
+        }
+    }
+}
+
+/// What one solve did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveReport {
+    /// iLQR iterations (backward + forward pass), accepted or not.
+    pub iterations: usize,
+    pub outer_iterations: usize,
+    /// Objective (2.3) without the constraint terms at the final iterate.
+    pub cost: f64,
+    /// Largest constraint value max(c, 0) at the final iterate.
+    pub max_violation: f64,
+    /// Augmented-Lagrangian cost after each accepted iterate, one list per outer iteration
+    /// (its first entry is the cost at the start of that outer iteration).
+    pub inner_costs: Vec<Vec<f64>>,
+    pub stop: StopReason,
+}
+
+/// Outcome of one iLQR iteration.
+enum Step {
+    Accepted { old: f64, new: f64, max_step: f64 },
+    Rejected,
+    Failed,
+}
+
+/// The AL-iLQR solver for one model, scene and goal; keeps its trajectory, multipliers
+/// and linearisation between calls (warm start).
+#[derive(Debug)]
+pub struct AlIlqr<'m> {
+    model: &'m Model,
+    pub settings: IlqrSettings,
+    pub weights: CostWeights,
+    constraints: Constraints,
+    data: Data,
+    dual: Data<Dual64>,
+    goal: State,
+    /// States x_0..x_N of the current iterate.
+    pub xs: Vec<State>,
+    /// Controls u_0..u_{N-1} of the current iterate.
+    pub us: Vec<ActuatedVector>,
+    lambda: Vec<Vec<f64>>,
+    mu: Vec<Vec<f64>>,
+    a: Vec<StateMatrix>,
+    b: Vec<ControlMatrix>,
+    rows: Vec<Vec<ConstraintRow>>,
+    gains: Vec<Gain>,
+    ff: Vec<ActuatedVector>,
+    rho: f64,
+    cand_x: Vec<State>,
+    cand_u: Vec<ActuatedVector>,
+    scratch_rows: Vec<ConstraintRow>,
+}
+
+impl<'m> AlIlqr<'m> {
+    /// Solver towards the goal `[q1 q2 q3 q4 q7]` at rest with q5, q6 at their hanging
+    /// equilibrium (`x_d` of Table 4.3).
+    pub fn new(model: &'m Model, scene: &Scene, goal_qa: &ActuatedVector, settings: IlqrSettings) -> Self {
+        let goal = state_at_rest(&hanging_configuration(model, goal_qa));
+        AlIlqr {
+            model,
+            settings,
+            weights: CostWeights::table_4_3(),
+            constraints: Constraints::new(model, scene, settings.constraints),
+            data: Data::new(model),
+            dual: Data::new(model),
+            goal,
+            xs: Vec::new(),
+            us: Vec::new(),
+            lambda: Vec::new(),
+            mu: Vec::new(),
+            a: Vec::new(),
+            b: Vec::new(),
+            rows: Vec::new(),
+            gains: Vec::new(),
+            ff: Vec::new(),
+            rho: settings.regularization_initial,
+            cand_x: Vec::new(),
+            cand_u: Vec::new(),
+            scratch_rows: Vec::new(),
+        }
+    }
+
+    /// Desired state `x_d`.
+    pub fn goal(&self) -> &State {
+        &self.goal
+    }
+
+    /// Start from `x0` with the control guess `us` (length = horizon): rolls out, resets
+    /// multipliers (λ = 0, μ = μ₀) and linearises.
+    pub fn initialize(&mut self, x0: &State, us: Vec<ActuatedVector>) {
+        let n = self.settings.horizon;
+        assert_eq!(us.len(), n, "control guess must have horizon length");
+        self.us = us;
+        self.xs = rollout(self.model, &mut self.data, x0, &self.us);
+        self.rows = vec![Vec::new(); n + 1];
+        self.linearize_all();
+        self.lambda = self.rows.iter().map(|r| vec![0.0; r.len()]).collect();
+        self.mu = self.rows.iter().map(|r| vec![self.settings.penalty_initial; r.len()]).collect();
+        self.rho = self.settings.regularization_initial;
+    }
+
+    /// Receding-horizon shift after the first control was applied and the plant reached
+    /// `x0`: controls, multipliers and the linearisation move one stage forward, the last
+    /// control is set to zero. Where `x0` equals the predicted `x_1` (an exact model),
+    /// the shifted trajectory is the old one and only the new last stages are linearised.
+    pub fn shift(&mut self, x0: &State) {
+        let n = self.settings.horizon;
+        self.us.rotate_left(1);
+        self.us[n - 1] = ActuatedVector::zeros();
+        let predicted: Vec<State> = self.xs[1..].to_vec();
+        self.xs = rollout(self.model, &mut self.data, x0, &self.us);
+        let same = predicted[..n].iter().zip(&self.xs[..n]).all(|(p, x)| (p - x).amax() <= 1e-12);
+        let nc = Constraints::num_control();
+        // Multipliers: stage k ← stage k+1; stage 0 keeps only the control part.
+        self.lambda.rotate_left(1);
+        self.mu.rotate_left(1);
+        let l0 = self.lambda[0].len();
+        self.lambda[0].drain(..l0 - nc);
+        self.mu[0].drain(..l0 - nc);
+        // New stage N-1 (old terminal, state rows only) gets control rows; new stage N
+        // starts like the old terminal stage.
+        // (After the rotation the old terminal stage sits at n − 1.)
+        let terminal_lambda = self.lambda[n - 1].clone();
+        let terminal_mu = self.mu[n - 1].clone();
+        self.lambda[n - 1] = terminal_lambda.clone();
+        self.lambda[n - 1].extend(std::iter::repeat_n(0.0, nc));
+        self.mu[n - 1] = terminal_mu.clone();
+        self.mu[n - 1].extend(std::iter::repeat_n(self.settings.penalty_initial, nc));
+        self.lambda[n] = vec![0.0; terminal_lambda.len()];
+        self.mu[n] = terminal_mu;
+        if same {
+            self.a.rotate_left(1);
+            self.b.rotate_left(1);
+            self.rows.rotate_left(1);
+            let (_, a, b) = linearize(self.model, &mut self.dual, &self.xs[n - 1], &self.us[n - 1]);
+            self.a[n - 1] = a;
+            self.b[n - 1] = b;
+            for k in [0, n - 1, n] {
+                let mut r = std::mem::take(&mut self.rows[k]);
+                self.constraints.stage(
+                    self.model,
+                    k,
+                    n,
+                    &self.xs[k],
+                    self.us.get(k).unwrap_or(&ActuatedVector::zeros()),
+                    true,
+                    &mut r,
+                );
+                self.rows[k] = r;
+            }
+        } else {
+            self.linearize_all();
+        }
+        self.rho = self.settings.regularization_initial;
+    }
+
+    /// Full solve with the settings' caps.
+    pub fn solve(&mut self) -> SolveReport {
+        let s = self.settings;
+        self.solve_with(s.max_iterations, s.max_outer)
+    }
+
+    /// Solve with at most `max_iterations` iLQR iterations and `max_outer` dual updates.
+    pub fn solve_with(&mut self, max_iterations: usize, max_outer: usize) -> SolveReport {
+        let s = self.settings;
+        let mut iterations = 0;
+        let mut inner_costs = Vec::new();
+        let mut outer = 0;
+        let stop = loop {
+            outer += 1;
+            let mut costs = vec![self.al_cost_current()];
+            let mut inner_done = false;
+            let mut failed = false;
+            for _ in 0..s.max_inner {
+                if iterations >= max_iterations {
+                    break;
+                }
+                iterations += 1;
+                match self.iterate() {
+                    Step::Accepted { old, new, max_step } => {
+                        costs.push(new);
+                        if (old - new) <= s.cost_tolerance * new.abs().max(1e-3) || max_step < 1e-5 {
+                            inner_done = true;
+                            break;
+                        }
+                    }
+                    Step::Rejected => {}
+                    Step::Failed => {
+                        failed = true;
+                        break;
+                    }
+                }
+            }
+            inner_costs.push(costs);
+            let violation = self.max_violation();
+            if violation <= s.constraint_tolerance && (inner_done || failed) {
+                break StopReason {
+                    key: "converged",
+                    detail: format!(
+                        "max violation {violation:.2e} after {iterations} iterations, {outer} outer"
+                    ),
+                };
+            }
+            if iterations >= max_iterations {
+                break StopReason {
+                    key: "iteration_cap",
+                    detail: format!("{iterations} iterations, max violation {violation:.2e}"),
+                };
+            }
+            if outer >= max_outer {
+                break StopReason {
+                    key: "outer_cap",
+                    detail: format!("{outer} outer iterations, max violation {violation:.2e}"),
+                };
+            }
+            if failed && violation > s.constraint_tolerance && self.mu_max() >= s.penalty_max {
+                break StopReason {
+                    key: "stalled",
+                    detail: format!("no descent at maximal penalty, max violation {violation:.2e}"),
+                };
+            }
+            self.dual_update();
+        };
+        SolveReport {
+            iterations,
+            outer_iterations: outer,
+            cost: self.objective(),
+            max_violation: self.max_violation(),
+            inner_costs,
+            stop,
+        }
+    }
+
+    /// Largest constraint value max(c, 0) of the current iterate.
+    pub fn max_violation(&self) -> f64 {
+        self.rows.iter().flatten().fold(0.0, |m, r| m.max(r.value))
+    }
+
+    /// The most violated constraint of the current iterate: `(stage, row, value)` (row
+    /// order as in [`super::constraints`]).
+    pub fn worst_constraint(&self) -> (usize, usize, f64) {
+        let mut worst = (0, 0, f64::NEG_INFINITY);
+        for (k, rows) in self.rows.iter().enumerate() {
+            for (i, r) in rows.iter().enumerate() {
+                if r.value > worst.2 {
+                    worst = (k, i, r.value);
+                }
+            }
+        }
+        worst
+    }
+
+    /// Objective (2.3) of the current iterate, without constraint terms.
+    pub fn objective(&self) -> f64 {
+        let n = self.settings.horizon;
+        let mut j = 0.0;
+        for k in 0..n {
+            j += self.stage_cost(k, &self.xs[k], &self.us[k]);
+        }
+        j + self.stage_cost(n, &self.xs[n], &ActuatedVector::zeros())
+    }
+
+    /// Augmented-Lagrangian cost (2.6) of the current iterate.
+    pub fn al_cost_current(&self) -> f64 {
+        let n = self.settings.horizon;
+        (0..=n)
+            .map(|k| {
+                let u = self.us.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
+                self.stage_cost(k, &self.xs[k], &u) + self.al_terms(k, &self.rows[k])
+            })
+            .sum()
+    }
+
+    fn stage_cost(&self, k: usize, x: &State, u: &ActuatedVector) -> f64 {
+        let e = x - self.goal;
+        if k == self.settings.horizon {
+            0.5 * e.component_mul(&e).dot(&self.weights.terminal)
+        } else {
+            0.5 * e.component_mul(&e).dot(&self.weights.state)
+                + 0.5 * u.component_mul(u).dot(&self.weights.control)
+        }
+    }
+
+    fn al_terms(&self, k: usize, rows: &[ConstraintRow]) -> f64 {
+        let (lam, mu) = (&self.lambda[k], &self.mu[k]);
+        rows.iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let c = r.value;
+                let active = c > 0.0 || lam[i] > 0.0;
+                lam[i] * c + if active { 0.5 * mu[i] * c * c } else { 0.0 }
+            })
+            .sum()
+    }
+
+    fn mu_max(&self) -> f64 {
+        self.mu.iter().flatten().fold(0.0, |m, &v| m.max(v))
+    }
+
+    /// λ ← max(0, λ + μ c), μ ← min(φ μ, μ_max).
+    pub fn dual_update(&mut self) {
+        self.dual_update_with(self.settings.penalty_scale);
+    }
+
+    /// λ ← clamp(λ + μ c, 0, λ_max), μ ← min(scale · μ, μ_max) (scale 1: multipliers only).
+    pub fn dual_update_with(&mut self, scale: f64) {
+        let s = self.settings;
+        for k in 0..self.rows.len() {
+            for (i, r) in self.rows[k].iter().enumerate() {
+                self.lambda[k][i] = (self.lambda[k][i] + self.mu[k][i] * r.value).clamp(0.0, s.dual_max);
+                self.mu[k][i] = (self.mu[k][i] * scale).min(s.penalty_max);
+            }
+        }
+    }
+
+    /// Jacobians of the dynamics and constraint rows with gradients along the iterate.
+    fn linearize_all(&mut self) {
+        let n = self.settings.horizon;
+        let (a, b) = linearize_trajectory(self.model, &mut self.dual, &self.xs, &self.us);
+        self.a = a;
+        self.b = b;
+        self.rows.resize(n + 1, Vec::new());
+        for k in 0..=n {
+            let mut r = std::mem::take(&mut self.rows[k]);
+            let u = self.us.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
+            self.constraints.stage(self.model, k, n, &self.xs[k], &u, true, &mut r);
+            self.rows[k] = r;
+        }
+    }
+
+    /// Gradient and Gauss–Newton Hessian of stage k's AL cost with respect to z = [x; u].
+    fn stage_expansion(&self, k: usize) -> (ZVector, ZMatrix) {
+        let n = self.settings.horizon;
+        let e = self.xs[k] - self.goal;
+        let mut g = ZVector::zeros();
+        let mut h = ZMatrix::zeros();
+        let wx = if k == n { &self.weights.terminal } else { &self.weights.state };
+        for i in 0..NX {
+            g[i] = wx[i] * e[i];
+            h[(i, i)] = wx[i];
+        }
+        if k < n {
+            for i in 0..NA {
+                g[NX + i] = self.weights.control[i] * self.us[k][i];
+                h[(NX + i, NX + i)] = self.weights.control[i];
+            }
+        }
+        let (lam, mu) = (&self.lambda[k], &self.mu[k]);
+        for (i, r) in self.rows[k].iter().enumerate() {
+            let c = r.value;
+            let active = c > 0.0 || lam[i] > 0.0;
+            let im = if active { mu[i] } else { 0.0 };
+            let w = lam[i] + im * c;
+            for (p, cp) in r.entries() {
+                g[p] += w * cp;
+                if im > 0.0 {
+                    for (q, cq) in r.entries() {
+                        h[(p, q)] += im * cp * cq;
+                    }
+                }
+            }
+        }
+        (g, h)
+    }
+
+    /// Backward pass; on success fills gains and returns the expected decrease terms.
+    fn backward(&mut self) -> Option<(f64, f64)> {
+        let n = self.settings.horizon;
+        self.gains.resize(n, Gain::zeros());
+        self.ff.resize(n, ActuatedVector::zeros());
+        let (gn, hn) = self.stage_expansion(n);
+        let mut vx: State = gn.fixed_rows::<NX>(0).into_owned();
+        let mut vxx: StateMatrix = hn.fixed_view::<NX, NX>(0, 0).into_owned();
+        let (mut dv1, mut dv2) = (0.0, 0.0);
+        for k in (0..n).rev() {
+            let (g, h) = self.stage_expansion(k);
+            let (a, b) = (&self.a[k], &self.b[k]);
+            let vxx_a = vxx * a;
+            let vxx_b = vxx * b;
+            let qx = g.fixed_rows::<NX>(0) + a.transpose() * vx;
+            let qu = g.fixed_rows::<NA>(NX) + b.transpose() * vx;
+            let qxx = h.fixed_view::<NX, NX>(0, 0) + a.transpose() * vxx_a;
+            let quu = h.fixed_view::<NA, NA>(NX, NX) + b.transpose() * vxx_b;
+            let qux = h.fixed_view::<NA, NX>(NX, 0) + b.transpose() * vxx_a;
+            let quu_reg = quu + SMatrix::<f64, NA, NA>::identity() * self.rho;
+            let chol = quu_reg.cholesky()?;
+            let kk = -chol.solve(&qux);
+            let d = -chol.solve(&qu);
+            dv1 += d.dot(&qu);
+            dv2 += 0.5 * d.dot(&(quu * d));
+            vx = qx + kk.transpose() * (quu * d) + kk.transpose() * qu + qux.transpose() * d;
+            let vxx_new = qxx + kk.transpose() * quu * kk + kk.transpose() * qux + qux.transpose() * kk;
+            vxx = 0.5 * (vxx_new + vxx_new.transpose());
+            self.gains[k] = kk;
+            self.ff[k] = d;
+        }
+        Some((dv1, dv2))
+    }
+
+    /// One iLQR iteration: backward pass (raising ρ until Q_uu + ρI is positive definite),
+    /// backtracking forward pass, and on acceptance relinearisation.
+    fn iterate(&mut self) -> Step {
+        let s = self.settings;
+        let n = s.horizon;
+        let (dv1, dv2) = loop {
+            match self.backward() {
+                Some(dv) => break dv,
+                None => {
+                    self.rho *= s.regularization_factor;
+                    if self.rho > s.regularization_max {
+                        self.rho = s.regularization_max;
+                        return Step::Failed;
+                    }
+                }
+            }
+        };
+        let old = self.al_cost_current();
+        let mut alpha = 1.0;
+        for _ in 0..s.line_search_steps {
+            let expected = -(alpha * dv1 + alpha * alpha * dv2);
+            let new = self.forward(alpha);
+            if new.is_finite() && new < old && (old - new) >= s.armijo * expected.max(0.0) {
+                std::mem::swap(&mut self.xs, &mut self.cand_x);
+                std::mem::swap(&mut self.us, &mut self.cand_u);
+                let max_step = self.ff.iter().fold(0.0f64, |m, d| m.max(d.amax())) * alpha;
+                self.linearize_all();
+                let new = self.al_cost_current();
+                self.rho = (self.rho / s.regularization_factor).max(s.regularization_min);
+                return Step::Accepted { old, new, max_step };
+            }
+            alpha *= 0.5;
+        }
+        let _ = n;
+        self.rho *= s.regularization_factor;
+        if self.rho > s.regularization_max {
+            self.rho = s.regularization_max;
+            return Step::Failed;
+        }
+        Step::Rejected
+    }
+
+    /// Roll out `u = ū + α d + K (x − x̄)` into the candidate buffers; returns its AL cost.
+    fn forward(&mut self, alpha: f64) -> f64 {
+        let n = self.settings.horizon;
+        self.cand_x.resize(n + 1, State::zeros());
+        self.cand_u.resize(n, ActuatedVector::zeros());
+        self.cand_x[0] = self.xs[0];
+        let mut total = 0.0;
+        let mut rows = std::mem::take(&mut self.scratch_rows);
+        let nc = self.constraints.num_collision();
+        for k in 0..=n {
+            let x = self.cand_x[k];
+            if k < n {
+                let u = self.us[k] + self.ff[k] * alpha + self.gains[k] * (x - self.xs[k]);
+                self.cand_u[k] = u;
+                self.cand_x[k + 1] = step(self.model, &mut self.data, &x, &u);
+            }
+            let u = self.cand_u.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
+            self.constraints.stage(self.model, k, n, &x, &u, false, &mut rows);
+            if k > 0 {
+                // Tunnelling guard: a step that pushes a body deep into an obstacle it
+                // was not already inside is rejected (the penetration normal of a thin
+                // obstacle would then point through it, not back out).
+                let guard = self.settings.max_penetration_increase;
+                for (new, old) in rows[..nc].iter().zip(&self.rows[k][..nc]) {
+                    if new.value > guard && new.value > old.value.max(0.0) + guard {
+                        total = f64::INFINITY;
+                    }
+                }
+            }
+            total += self.stage_cost(k, &x, &u) + self.al_terms(k, &rows);
+            if !total.is_finite() {
+                break;
+            }
+        }
+        self.scratch_rows = rows;
+        total
+    }
+}
+
+/// States of the rollout of `us` from `x0` (length `us.len() + 1`).
+pub fn rollout(model: &Model, data: &mut Data, x0: &State, us: &[ActuatedVector]) -> Vec<State> {
+    let mut xs = Vec::with_capacity(us.len() + 1);
+    xs.push(*x0);
+    for u in us {
+        let x = step(model, data, xs.last().unwrap(), u);
+        xs.push(x);
+    }
+    xs
+}
+
+/// Jacobians `(A_k, B_k)` along a trajectory, in parallel where the `parallel` feature is on.
+fn linearize_trajectory(
+    model: &Model,
+    dual: &mut Data<Dual64>,
+    xs: &[State],
+    us: &[ActuatedVector],
+) -> (Vec<StateMatrix>, Vec<ControlMatrix>) {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        let _ = dual;
+        let out: Vec<(StateMatrix, ControlMatrix)> = (0..us.len())
+            .into_par_iter()
+            .with_min_len(8)
+            .map_init(
+                || Data::<Dual64>::new(model),
+                |d, k| {
+                    let (_, a, b) = linearize(model, d, &xs[k], &us[k]);
+                    (a, b)
+                },
+            )
+            .collect();
+        out.into_iter().unzip()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        us.iter()
+            .zip(xs)
+            .map(|(u, x)| {
+                let (_, a, b) = linearize(model, dual, x, u);
+                (a, b)
+            })
+            .unzip()
+    }
+}

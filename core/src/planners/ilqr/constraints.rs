@@ -1,0 +1,232 @@
+//! The inequality constraints (4.11)–(4.14) of one stage as rows `c(x, u) ≤ 0`, each with
+//! its gradient with respect to `z = [x; u]` (19 entries, stored sparsely).
+//!
+//! Row order of a stage: collision pairs (in [`CollisionChecker::pairs`] order; then, with
+//! [`ConstraintSettings::midpoint_rows`], the same pairs at `q + q̇ Ts/2`), position
+//! upper/lower per joint, velocity upper/lower per joint (the *state* rows, left out at
+//! stage 0 whose state is fixed), then acceleration upper/lower per actuated joint (the
+//! *control* rows, left out at the terminal stage).
+//!
+//! Margins (so that the small residual violations an augmented Lagrangian leaves do not
+//! break the true limits): collisions use `c = margin − d` (default margin 4 cm, below the 5 cm clearance of sampled goals);
+//! velocity and acceleration limits are scaled by `limit_fraction` (default 0.97);
+//! position limits are pulled in by `position_margin` (default 0.005 rad / m).
+
+use crate::collision::{CollisionChecker, PairDistance};
+use crate::dynamics::{NX, State, split_state};
+use crate::model::{ActuatedVector, Data, JointVector, Limits, Model, NA, NQ};
+use crate::scene::Scene;
+
+/// One gradient entry `(index into z, coefficient)`.
+type Entry = (usize, f64);
+
+/// Most nonzero gradient entries of one row (a midpoint collision row depends on the 7
+/// positions and the 7 velocities).
+pub const ROW_CAPACITY: usize = 2 * NQ;
+
+/// One constraint `value ≤ 0` with its sparse gradient with respect to `z = [x; u]`
+/// (indices `0..14` state, `14..19` control).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintRow {
+    pub value: f64,
+    pub len: usize,
+    pub index: [usize; ROW_CAPACITY],
+    pub coef: [f64; ROW_CAPACITY],
+}
+
+impl ConstraintRow {
+    fn new(value: f64, entries: &[(usize, f64)]) -> Self {
+        let mut row =
+            ConstraintRow { value, len: entries.len(), index: [0; ROW_CAPACITY], coef: [0.0; ROW_CAPACITY] };
+        for (k, &(i, c)) in entries.iter().enumerate() {
+            row.index[k] = i;
+            row.coef[k] = c;
+        }
+        row
+    }
+
+    /// The gradient as `(index, coefficient)` pairs.
+    pub fn entries(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (0..self.len).map(|k| (self.index[k], self.coef[k]))
+    }
+}
+
+/// Margins of the constraints (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintSettings {
+    /// Required clearance to every obstacle, m.
+    pub collision_margin: f64,
+    /// Velocity and acceleration limits used = this fraction of the model's.
+    pub limit_fraction: f64,
+    /// Position limits are pulled in by this much (rad, m).
+    pub position_margin: f64,
+    /// Also constrain the clearance at the predicted half-step configuration
+    /// `q + q̇ Ts/2` (a second set of collision rows), so that bodies do not clip
+    /// obstacles between the samples.
+    pub midpoint_rows: bool,
+}
+
+impl Default for ConstraintSettings {
+    fn default() -> Self {
+        ConstraintSettings {
+            collision_margin: 0.04,
+            limit_fraction: 0.97,
+            position_margin: 0.005,
+            midpoint_rows: true,
+        }
+    }
+}
+
+/// Constraint evaluator for one scene.
+#[derive(Debug)]
+pub struct Constraints {
+    checker: CollisionChecker,
+    data: Data,
+    pairs: Vec<PairDistance>,
+    gradients: Vec<JointVector>,
+    pub settings: ConstraintSettings,
+    limits: Limits,
+}
+
+impl Constraints {
+    pub fn new(model: &Model, scene: &Scene, settings: ConstraintSettings) -> Self {
+        Constraints {
+            checker: CollisionChecker::new(model, scene),
+            data: Data::new(model),
+            pairs: Vec::new(),
+            gradients: Vec::new(),
+            settings,
+            limits: model.limits.clone(),
+        }
+    }
+
+    /// Number of collision rows (pairs, twice with midpoint rows).
+    pub fn num_collision(&self) -> usize {
+        self.checker.num_pairs() * if self.settings.midpoint_rows { 2 } else { 1 }
+    }
+
+    /// Number of state rows (collision + position + velocity).
+    pub fn num_state(&self) -> usize {
+        self.num_collision() + 4 * NQ
+    }
+
+    /// Number of control rows.
+    pub const fn num_control() -> usize {
+        2 * NA
+    }
+
+    /// The collision checker (for validation by the caller).
+    pub fn checker_mut(&mut self) -> &mut CollisionChecker {
+        &mut self.checker
+    }
+
+    /// Append the state rows at `x` to `rows`; gradients only if `jacobian` (else empty).
+    pub fn state_rows(&mut self, model: &Model, x: &State, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
+        let (q, qd) = split_state(x);
+        let margin = self.settings.collision_margin;
+        if jacobian {
+            self.checker.signed_distances_with_gradients(
+                model,
+                &mut self.data,
+                &q,
+                &mut self.pairs,
+                &mut self.gradients,
+            );
+            for (p, g) in self.pairs.iter().zip(&self.gradients) {
+                let e: [(usize, f64); NQ] = std::array::from_fn(|j| (j, -g[j]));
+                rows.push(ConstraintRow::new(margin - p.distance, &e));
+            }
+        } else {
+            self.checker.signed_distances_into(model, &mut self.data, &q, &mut self.pairs);
+            for p in &self.pairs {
+                rows.push(ConstraintRow::new(margin - p.distance, &[]));
+            }
+        }
+        if self.settings.midpoint_rows {
+            let half = 0.5 * model.sampling_time;
+            let qm = q + qd * half;
+            if jacobian {
+                self.checker.signed_distances_with_gradients(
+                    model,
+                    &mut self.data,
+                    &qm,
+                    &mut self.pairs,
+                    &mut self.gradients,
+                );
+                for (p, g) in self.pairs.iter().zip(&self.gradients) {
+                    let e: [(usize, f64); 2 * NQ] =
+                        std::array::from_fn(|j| if j < NQ { (j, -g[j]) } else { (j, -g[j - NQ] * half) });
+                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                }
+            } else {
+                self.checker.signed_distances_into(model, &mut self.data, &qm, &mut self.pairs);
+                for p in &self.pairs {
+                    rows.push(ConstraintRow::new(margin - p.distance, &[]));
+                }
+            }
+        }
+        let l = &self.limits;
+        let pm = self.settings.position_margin;
+        let (lo, hi) = l.position_bounds(&q);
+        for j in 0..NQ {
+            let (up, low) = (q[j] - (hi[j] - pm), (lo[j] + pm) - q[j]);
+            if !jacobian {
+                rows.push(ConstraintRow::new(up, &[]));
+                rows.push(ConstraintRow::new(low, &[]));
+            } else if j == 4 && l.q5_relative_to_hanging {
+                // hi5 = hi5_rel + π/2 − q2 − q3: ∂(q5 − hi5)/∂q2 = ∂/∂q3 = +1.
+                rows.push(ConstraintRow::new(up, &[(4, 1.0), (1, 1.0), (2, 1.0)]));
+                rows.push(ConstraintRow::new(low, &[(4, -1.0), (1, -1.0), (2, -1.0)]));
+            } else {
+                rows.push(ConstraintRow::new(up, &[(j, 1.0)]));
+                rows.push(ConstraintRow::new(low, &[(j, -1.0)]));
+            }
+        }
+        let f = self.settings.limit_fraction;
+        for j in 0..NQ {
+            let v = f * l.velocity[j];
+            let (gu, gl) = ([(NQ + j, 1.0)], [(NQ + j, -1.0)]);
+            let (eu, el): (&[Entry], &[Entry]) = if jacobian { (&gu, &gl) } else { (&[], &[]) };
+            rows.push(ConstraintRow::new(qd[j] - v, eu));
+            rows.push(ConstraintRow::new(-v - qd[j], el));
+        }
+    }
+
+    /// Append the control rows at `u` to `rows`.
+    pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
+        let f = self.settings.limit_fraction;
+        for i in 0..NA {
+            let a = f * self.limits.acceleration[i];
+            let idx = NX + i;
+            if jacobian {
+                rows.push(ConstraintRow::new(u[i] - a, &[(idx, 1.0)]));
+                rows.push(ConstraintRow::new(-a - u[i], &[(idx, -1.0)]));
+            } else {
+                rows.push(ConstraintRow::new(u[i] - a, &[]));
+                rows.push(ConstraintRow::new(-a - u[i], &[]));
+            }
+        }
+    }
+
+    /// All rows of stage `k` of a horizon `n`: state rows unless `k = 0`, control rows
+    /// unless `k = n` (`u` is ignored then). Clears `rows` first.
+    #[allow(clippy::too_many_arguments)]
+    pub fn stage(
+        &mut self,
+        model: &Model,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        jacobian: bool,
+        rows: &mut Vec<ConstraintRow>,
+    ) {
+        rows.clear();
+        if k > 0 {
+            self.state_rows(model, x, jacobian, rows);
+        }
+        if k < n {
+            self.control_rows(u, jacobian, rows);
+        }
+    }
+}

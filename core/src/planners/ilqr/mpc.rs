@@ -1,0 +1,232 @@
+//! The MPC driver (thesis §4.2): solve the AL-iLQR problem from the current state, apply
+//! the first control to the simulated crane ([`crate::dynamics::step`] on the same model),
+//! shift the controls and multipliers one stage, warm-start, repeat until the state is
+//! within [`GoalTolerance`] of the goal (grapple calmed) or the step cap.
+//!
+//! Cost control: the first solve runs to convergence (caps of [`IlqrSettings`]); every
+//! re-solve runs only [`MpcSettings::resolve_iterations`] iLQR iterations followed by one
+//! dual update if constraints are violated. Because the plant is the model itself, the
+//! shifted solution is exactly consistent with the new state, so only the last stage has
+//! to be linearised anew before a re-solve.
+
+use super::al_ilqr::{AlIlqr, IlqrSettings, SolveReport};
+use super::guess::lift_swing_guess;
+use crate::dynamics::{State, grapple_energy, split_state, state_at_rest, step};
+use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
+use crate::model::{ActuatedVector, Data, Model, NA};
+use crate::planners::{StopReason, Trajectory};
+use crate::scene::Scene;
+use std::time::Instant;
+
+/// When the MPC counts the goal as reached.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalTolerance {
+    /// max |q_i − q_goal,i| over all 7 joints (q5, q6 against their hanging values), rad/m.
+    pub position: f64,
+    /// max |q̇_i| over all 7 joints, rad/s, m/s.
+    pub velocity: f64,
+    /// Normalised grapple energy ([`crate::dynamics::GrappleEnergy::normalized`]).
+    pub energy: f64,
+    /// Gripper distance from its goal position, m.
+    pub gripper: f64,
+}
+
+impl Default for GoalTolerance {
+    fn default() -> Self {
+        GoalTolerance { position: 0.01, velocity: 0.01, energy: 1e-3, gripper: 0.05 }
+    }
+}
+
+/// MPC settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcSettings {
+    pub ilqr: IlqrSettings,
+    pub tolerance: GoalTolerance,
+    /// Most control steps applied.
+    pub step_cap: usize,
+    /// iLQR iterations per warm-started re-solve.
+    pub resolve_iterations: usize,
+    /// Re-solve at every this many steps; in between the shifted plan is applied as is
+    /// (exact here because the simulated plant is the model). 1 = classic MPC.
+    pub resolve_every: usize,
+    /// After a re-solve that leaves constraints violated the multipliers are updated;
+    /// with this set the penalties are raised as well (μ ← φ μ).
+    pub resolve_dual_update: bool,
+    /// If the first solve ends farther than this from the goal (max joint error at x_N),
+    /// it is retried from the other initial guess.
+    pub retry_terminal_error: f64,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        MpcSettings {
+            ilqr: IlqrSettings::default(),
+            tolerance: GoalTolerance::default(),
+            step_cap: 150,
+            resolve_iterations: 1,
+            resolve_every: 1,
+            resolve_dual_update: false,
+            retry_terminal_error: 0.05,
+        }
+    }
+}
+
+/// Result of [`plan_mpc`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MpcReport {
+    /// Goal reached within the tolerance before the step cap.
+    pub success: bool,
+    /// Control steps applied.
+    pub steps: usize,
+    /// Final gripper distance from the goal's, m.
+    pub gripper_error: f64,
+    /// Final max joint-position error (q5, q6 against hanging), rad/m.
+    pub position_error: f64,
+    /// Final max |q̇|.
+    pub velocity: f64,
+    /// Final normalised grapple energy.
+    pub energy: f64,
+    /// Wall time of the whole MPC run (solves and simulation), s.
+    pub compute_time_s: f64,
+    /// iLQR iterations over all solves.
+    pub iterations: usize,
+    /// The kept first solve started from the lift–swing–lower guess (else from zeros).
+    pub used_lift_guess: bool,
+    /// Report of the first (full) solve.
+    pub initial_solve: SolveReport,
+    /// Largest |u_i| / u_max,i the solver asked for, before the applied control was clamped
+    /// to the limits (> 1: the clamp acted).
+    pub max_control_ratio: f64,
+    pub stop: StopReason,
+    /// The applied trajectory (samples every `model.sampling_time`, with controls).
+    pub trajectory: Trajectory,
+}
+
+/// Run the MPC from the model's start configuration (at rest) to `goal_qa`.
+pub fn plan_mpc(model: &Model, scene: &Scene, goal_qa: &ActuatedVector, settings: &MpcSettings) -> MpcReport {
+    plan_mpc_from(model, scene, &state_at_rest(&model.start_configuration()), goal_qa, settings)
+}
+
+/// Run the MPC from state `x0` to `goal_qa`.
+pub fn plan_mpc_from(
+    model: &Model,
+    scene: &Scene,
+    x0: &State,
+    goal_qa: &ActuatedVector,
+    settings: &MpcSettings,
+) -> MpcReport {
+    let t0 = Instant::now();
+    let n = settings.ilqr.horizon;
+    let mut solver = AlIlqr::new(model, scene, goal_qa, settings.ilqr);
+    let mut data = Data::new(model);
+    let goal_q = hanging_configuration(model, goal_qa);
+    forward_kinematics(model, &mut data, &goal_q);
+    let goal_gripper = gripper_position(model, &data);
+
+    // First guess: lift–swing–lower (the start is parked between the stake walls, so the
+    // direct path is nearly always blocked); retried from zero controls if that solve
+    // ends infeasible or short of the goal, keeping the better (feasible first, then
+    // closer to the goal).
+    let guesses = [lift_swing_guess(model, x0, goal_qa, n), vec![ActuatedVector::zeros(); n]];
+    solver.initialize(x0, guesses[0].clone());
+    let mut initial_solve = solver.solve();
+    let mut iterations = initial_solve.iterations;
+    let mut used_lift_guess = true;
+    let terminal_error = |s: &AlIlqr| (s.xs[n] - s.goal()).fixed_rows::<7>(0).amax();
+    let tol_c = 10.0 * settings.ilqr.constraint_tolerance;
+    let score = |s: &AlIlqr, r: &SolveReport| (r.max_violation > tol_c, terminal_error(s));
+    if terminal_error(&solver) > settings.retry_terminal_error || initial_solve.max_violation > tol_c {
+        let first_us = solver.us.clone();
+        let first_report = initial_solve.clone();
+        let first_score = score(&solver, &initial_solve);
+        solver.initialize(x0, guesses[1].clone());
+        let r = solver.solve();
+        iterations += r.iterations;
+        if score(&solver, &r) < first_score {
+            initial_solve = r;
+            used_lift_guess = false;
+        } else {
+            solver.initialize(x0, first_us);
+            initial_solve = first_report;
+            // A short solve so that the multipliers are meaningful again.
+            let r = solver.solve_with(settings.resolve_iterations.max(5), 2);
+            iterations += r.iterations;
+        }
+    }
+
+    let mut x = *x0;
+    let (q, qd) = split_state(&x);
+    let (mut qs, mut qds, mut us) = (vec![q], vec![qd], Vec::new());
+    let mut max_control_ratio: f64 = 0.0;
+    let tol = settings.tolerance;
+    let measure = |data: &mut Data, x: &State| {
+        let (q, qd) = split_state(x);
+        let position = (q - goal_q).amax();
+        let velocity = qd.amax();
+        let energy = grapple_energy(model, data, &q, &qd).normalized;
+        forward_kinematics(model, data, &q);
+        let gripper = (gripper_position(model, data) - goal_gripper).norm();
+        (position, velocity, energy, gripper)
+    };
+    let mut m = measure(&mut data, &x);
+    let reached = |m: (f64, f64, f64, f64)| {
+        m.0 <= tol.position && m.1 <= tol.velocity && m.2 <= tol.energy && m.3 <= tol.gripper
+    };
+    let mut steps = 0;
+    while !reached(m) && steps < settings.step_cap {
+        if steps > 0 && steps % settings.resolve_every.max(1) == 0 {
+            let r = solver.solve_with(settings.resolve_iterations, 1);
+            iterations += r.iterations;
+            if r.max_violation > settings.ilqr.constraint_tolerance {
+                // Multipliers only by default: raising μ at every MPC step blows up the
+                // penalties within a few steps.
+                solver.dual_update_with(if settings.resolve_dual_update {
+                    settings.ilqr.penalty_scale
+                } else {
+                    1.0
+                });
+            }
+        }
+        let mut u = solver.us[0];
+        for i in 0..NA {
+            let a = model.limits.acceleration[i];
+            max_control_ratio = max_control_ratio.max(u[i].abs() / a);
+            u[i] = u[i].clamp(-a, a);
+        }
+        x = step(model, &mut data, &x, &u);
+        let (q, qd) = split_state(&x);
+        qs.push(q);
+        qds.push(qd);
+        us.push(u);
+        steps += 1;
+        solver.shift(&x);
+        m = measure(&mut data, &x);
+    }
+    let success = reached(m);
+    let stop = if success {
+        StopReason { key: "goal_reached", detail: format!("within tolerance after {steps} steps") }
+    } else {
+        StopReason {
+            key: "step_cap",
+            detail: format!(
+                "{steps} steps: position error {:.3e}, velocity {:.3e}, energy {:.3e}, gripper {:.3} m",
+                m.0, m.1, m.2, m.3
+            ),
+        }
+    };
+    MpcReport {
+        success,
+        steps,
+        gripper_error: m.3,
+        position_error: m.0,
+        velocity: m.1,
+        energy: m.2,
+        compute_time_s: t0.elapsed().as_secs_f64(),
+        iterations,
+        used_lift_guess,
+        initial_solve,
+        max_control_ratio,
+        stop,
+        trajectory: Trajectory { dt: model.sampling_time, q: qs, qd: qds, u: Some(us) },
+    }
+}

@@ -1,0 +1,458 @@
+//! CMA-ES with full covariance and active (negative-weight) covariance update, after
+//! Hansen, "The CMA Evolution Strategy: A Tutorial" (2016/2023), default parameters of its
+//! Table 1 / eq. (53) for the active variant.
+//!
+//! Hand-written (rather than a crates.io crate) for three reasons: the active update with
+//! negative weights, bit-exact determinism from a `rand_chacha` seed, and speed at the
+//! problem size VP-STO needs (n = 40, λ = 50, ~1000 generations in tens of milliseconds).
+//! For the latter the sampling factor is the lower Cholesky factor `A` of `C`
+//! (`C = A Aᵀ`, `y = A z`) instead of the symmetric root `B D` of an eigendecomposition:
+//! a Cholesky factorisation (n³/3) every generation is far cheaper than an eigen solve,
+//! and `A⁻¹ y = z` is known exactly for every sample, which is what the step-size path
+//! `p_σ` and the rescaling of the negative weights (`n / ‖A⁻¹ y‖²`) need. Under random
+//! selection `z` is standard normal in any orthonormal frame, so the cumulation is
+//! unbiased (as in the Cholesky-CMA-ES variants).
+
+#![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
+
+use crate::planners::StopReason;
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVectorView};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Options; `None` sizes take the tutorial defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CmaesOptions {
+    /// Population size λ (default `4 + ⌊3 ln n⌋`).
+    pub popsize: Option<usize>,
+    /// Initial step size σ₀.
+    pub sigma0: f64,
+    /// Generation cap.
+    pub max_iterations: usize,
+    /// Stop when the best values of the last `10 + ⌈30 n/λ⌉` generations and all values of
+    /// the current one lie within this range.
+    pub tol_fun: f64,
+    /// Stop when `σ · max(|p_c,i|, sqrt(C_ii)) < tol_x` for every coordinate.
+    pub tol_x: f64,
+    /// Stop when the best-ever value improved by less than this over the last
+    /// `10 + ⌈30 n/λ⌉` generations (pycma's `tolfunhist` on the best-so-far); `None` = off.
+    pub tol_fun_hist: Option<f64>,
+    /// Active CMA (negative weights for the worse half).
+    pub active: bool,
+    pub seed: u64,
+}
+
+impl Default for CmaesOptions {
+    fn default() -> Self {
+        CmaesOptions {
+            popsize: None,
+            sigma0: 0.5,
+            max_iterations: 1000,
+            tol_fun: 1e-11,
+            tol_x: 1e-11,
+            tol_fun_hist: None,
+            active: true,
+            seed: 1,
+        }
+    }
+}
+
+/// Result of [`Cmaes::minimize`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CmaesResult {
+    /// Best point ever evaluated and its value.
+    pub x_best: Vec<f64>,
+    pub f_best: f64,
+    /// Final distribution mean.
+    pub mean: Vec<f64>,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub stop: StopReason,
+}
+
+/// State of one CMA-ES run (ask/tell interface).
+#[derive(Clone, Debug)]
+pub struct Cmaes {
+    n: usize,
+    lambda: usize,
+    mu: usize,
+    /// λ recombination weights, sorted best first (negative tail when active).
+    weights: Vec<f64>,
+    mueff: f64,
+    cc: f64,
+    cs: f64,
+    c1: f64,
+    cmu: f64,
+    damps: f64,
+    chi_n: f64,
+    mean: Vec<f64>,
+    sigma: f64,
+    /// Covariance, n × n row-major (symmetric).
+    c: Vec<f64>,
+    /// Lower Cholesky factor of `c`, row-major.
+    a: Vec<f64>,
+    /// `a` as a matrix.
+    a_mat: DMatrix<f64>,
+    pc: Vec<f64>,
+    ps: Vec<f64>,
+    rng: ChaCha8Rng,
+    /// Standard-normal samples, λ × n (row per candidate).
+    z: Vec<f64>,
+    /// Candidates, λ × n (row per candidate).
+    x: Vec<f64>,
+    generation: usize,
+    evaluations: usize,
+    best_history: Vec<f64>,
+    best_ever_history: Vec<f64>,
+    last_values: Vec<f64>,
+    x_best: Vec<f64>,
+    f_best: f64,
+    options: CmaesOptions,
+    spare_normal: Option<f64>,
+}
+
+/// In-place lower Cholesky factor of the row-major SPD matrix `c` into `a`; false if not
+/// positive definite.
+fn cholesky(n: usize, c: &[f64], a: &mut [f64]) -> bool {
+    a.iter_mut().for_each(|v| *v = 0.0);
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = c[i * n + j];
+            let (ri, rj) = (&a[i * n..i * n + j], &a[j * n..j * n + j]);
+            for k in 0..j {
+                s -= ri[k] * rj[k];
+            }
+            if i == j {
+                if s <= 0.0 || !s.is_finite() {
+                    return false;
+                }
+                a[i * n + i] = s.sqrt();
+            } else {
+                a[i * n + j] = s / a[j * n + j];
+            }
+        }
+    }
+    true
+}
+
+impl Cmaes {
+    pub fn new(x0: &[f64], options: CmaesOptions) -> Self {
+        let n = x0.len();
+        assert!(n >= 1, "CMA-ES needs at least one dimension");
+        let nf = n as f64;
+        let lambda = options.popsize.unwrap_or(4 + (3.0 * nf.ln()).floor() as usize).max(2);
+        let mu = lambda / 2;
+        let raw: Vec<f64> =
+            (1..=lambda).map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln()).collect();
+        let pos_sum: f64 = raw.iter().filter(|w| **w > 0.0).sum();
+        let pos_sq: f64 = raw.iter().filter(|w| **w > 0.0).map(|w| w * w).sum();
+        let mueff = pos_sum * pos_sum / pos_sq;
+        let cc = (4.0 + mueff / nf) / (nf + 4.0 + 2.0 * mueff / nf);
+        let cs = (mueff + 2.0) / (nf + mueff + 5.0);
+        let c1 = 2.0 / ((nf + 1.3).powi(2) + mueff);
+        let cmu = (1.0 - c1).min(2.0 * (mueff - 2.0 + 1.0 / mueff) / ((nf + 2.0).powi(2) + mueff));
+        let damps = 1.0 + 2.0 * (((mueff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + cs;
+        let neg_sum: f64 = raw.iter().filter(|w| **w < 0.0).map(|w| -w).sum();
+        let neg_sq: f64 = raw.iter().filter(|w| **w < 0.0).map(|w| w * w).sum();
+        let weights = raw
+            .iter()
+            .map(|&w| {
+                if w >= 0.0 {
+                    w / pos_sum
+                } else if options.active && neg_sum > 0.0 {
+                    let mueff_neg = neg_sum * neg_sum / neg_sq;
+                    let alpha_mu = 1.0 + c1 / cmu;
+                    let alpha_mueff = 1.0 + 2.0 * mueff_neg / (mueff + 2.0);
+                    let alpha_posdef = (1.0 - c1 - cmu) / (nf * cmu);
+                    w * alpha_mu.min(alpha_mueff).min(alpha_posdef) / neg_sum
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut c = vec![0.0; n * n];
+        for i in 0..n {
+            c[i * n + i] = 1.0;
+        }
+        let a = c.clone();
+        let a_mat = DMatrix::identity(n, n);
+        Cmaes {
+            n,
+            lambda,
+            mu,
+            weights,
+            mueff,
+            cc,
+            cs,
+            c1,
+            cmu,
+            damps,
+            chi_n: nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf)),
+            mean: x0.to_vec(),
+            sigma: options.sigma0,
+            c,
+            a,
+            a_mat,
+            pc: vec![0.0; n],
+            ps: vec![0.0; n],
+            rng: ChaCha8Rng::seed_from_u64(options.seed),
+            z: vec![0.0; lambda * n],
+            x: vec![0.0; lambda * n],
+            generation: 0,
+            evaluations: 0,
+            best_history: Vec::new(),
+            best_ever_history: Vec::new(),
+            last_values: Vec::new(),
+            x_best: x0.to_vec(),
+            f_best: f64::INFINITY,
+            options,
+            spare_normal: None,
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    pub fn popsize(&self) -> usize {
+        self.lambda
+    }
+
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    pub fn generation(&self) -> usize {
+        self.generation
+    }
+
+    pub fn best(&self) -> (&[f64], f64) {
+        (&self.x_best, self.f_best)
+    }
+
+    fn normal(&mut self) -> f64 {
+        if let Some(v) = self.spare_normal.take() {
+            return v;
+        }
+        // Marsaglia's polar method: no trigonometry, one logarithm per pair.
+        loop {
+            let u: f64 = 2.0 * self.rng.random::<f64>() - 1.0;
+            let v: f64 = 2.0 * self.rng.random::<f64>() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                self.spare_normal = Some(v * f);
+                return u * f;
+            }
+        }
+    }
+
+    /// Sample a new population: λ candidates, row `i` = `&x[i*n..(i+1)*n]`.
+    pub fn ask(&mut self) -> &[f64] {
+        let (n, lambda) = (self.n, self.lambda);
+        for v in 0..lambda * n {
+            self.z[v] = self.normal();
+        }
+        // Y = A Z as one matrix product (column per candidate, column-major storage equals
+        // the row-per-candidate layout).
+        let z = DMatrixView::from_slice(&self.z, n, lambda);
+        let mut x = DMatrixViewMut::from_slice(&mut self.x, n, lambda);
+        x.gemm(self.sigma, &self.a_mat, &z, 0.0);
+        for k in 0..lambda {
+            for i in 0..n {
+                x[(i, k)] += self.mean[i];
+            }
+        }
+        &self.x
+    }
+
+    /// The population of the last [`Cmaes::ask`].
+    pub fn population(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Update the distribution from the values of the last population (same order).
+    pub fn tell(&mut self, values: &[f64]) {
+        let (n, lambda) = (self.n, self.lambda);
+        assert_eq!(values.len(), lambda, "one value per candidate");
+        self.evaluations += lambda;
+        let mut order: Vec<usize> = (0..lambda).collect();
+        order.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)));
+        let best = order[0];
+        if values[best] < self.f_best {
+            self.f_best = values[best];
+            self.x_best.copy_from_slice(&self.x[best * n..(best + 1) * n]);
+        }
+        self.best_history.push(values[best]);
+        self.best_ever_history.push(self.f_best);
+        self.last_values = values.to_vec();
+
+        let sigma = self.sigma;
+        // Weighted mean steps in y and z space (positive weights only).
+        let mut yw = vec![0.0; n];
+        let mut zw = vec![0.0; n];
+        for (r, &k) in order.iter().take(self.mu).enumerate() {
+            let w = self.weights[r];
+            for i in 0..n {
+                yw[i] += w * (self.x[k * n + i] - self.mean[i]) / sigma;
+                zw[i] += w * self.z[k * n + i];
+            }
+        }
+        for i in 0..n {
+            self.mean[i] += sigma * yw[i];
+        }
+        let csn = (self.cs * (2.0 - self.cs) * self.mueff).sqrt();
+        for i in 0..n {
+            self.ps[i] = (1.0 - self.cs) * self.ps[i] + csn * zw[i];
+        }
+        let ps_norm = self.ps.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let g = (self.generation + 1) as f64;
+        let hsig = ps_norm / (1.0 - (1.0 - self.cs).powf(2.0 * g)).sqrt() / self.chi_n
+            < 1.4 + 2.0 / (n as f64 + 1.0);
+        let ccn = (self.cc * (2.0 - self.cc) * self.mueff).sqrt();
+        let hs = if hsig { 1.0 } else { 0.0 };
+        for i in 0..n {
+            self.pc[i] = (1.0 - self.cc) * self.pc[i] + hs * ccn * yw[i];
+        }
+        // Covariance: decay, rank one, rank μ with (rescaled) negative weights.
+        let wsum: f64 = self.weights.iter().sum();
+        let decay = 1.0 + self.c1 * (1.0 - hs) * self.cc * (2.0 - self.cc) - self.c1 - self.cmu * wsum;
+        let mut wk = Vec::with_capacity(lambda);
+        for (r, &k) in order.iter().enumerate() {
+            let w = self.weights[r];
+            if w == 0.0 {
+                continue;
+            }
+            let w = if w < 0.0 {
+                let zn2: f64 = self.z[k * n..(k + 1) * n].iter().map(|v| v * v).sum();
+                w * n as f64 / zn2.max(1e-300)
+            } else {
+                w
+            };
+            wk.push((self.cmu * w, k));
+        }
+        let m = wk.len();
+        let mut ys = DMatrix::zeros(n, m);
+        let mut ysw = DMatrix::zeros(n, m);
+        for (r, &(w, k)) in wk.iter().enumerate() {
+            for i in 0..n {
+                let y = (self.x[k * n + i] - self.mean_prev(i, yw[i], sigma)) / sigma;
+                ys[(i, r)] = y;
+                ysw[(i, r)] = w * y;
+            }
+        }
+        let prev_c = self.c.clone();
+        let mut cm = DMatrixViewMut::from_slice(&mut self.c, n, n);
+        let pc = DVectorView::from_slice(&self.pc, n);
+        cm *= decay;
+        cm.ger(self.c1, &pc, &pc, 1.0);
+        cm.gemm(1.0, &ysw, &ys.transpose(), 1.0);
+        // Exact symmetry.
+        for i in 0..n {
+            for j in 0..i {
+                let v = 0.5 * (cm[(i, j)] + cm[(j, i)]);
+                cm[(i, j)] = v;
+                cm[(j, i)] = v;
+            }
+        }
+        self.sigma *= ((self.cs / self.damps) * (ps_norm / self.chi_n - 1.0)).min(1.0).exp();
+        if !cholesky(n, &self.c, &mut self.a) {
+            // Lost positive definiteness (rare with the rescaled negative weights): drop
+            // this generation's covariance update.
+            self.c = prev_c;
+            let ok = cholesky(n, &self.c, &mut self.a);
+            debug_assert!(ok);
+        }
+        for i in 0..n {
+            for j in 0..n {
+                self.a_mat[(i, j)] = self.a[i * n + j];
+            }
+        }
+        self.generation += 1;
+    }
+
+    /// The mean before the last update, coordinate `i` (`m_new − σ y_w`).
+    fn mean_prev(&self, i: usize, yw_i: f64, sigma: f64) -> f64 {
+        self.mean[i] - sigma * yw_i
+    }
+
+    /// A stop rule that applies now, if any.
+    pub fn stop(&self) -> Option<StopReason> {
+        let n = self.n;
+        if self.generation >= self.options.max_iterations {
+            return Some(StopReason {
+                key: "iteration_cap",
+                detail: format!("reached the cap of {} generations", self.options.max_iterations),
+            });
+        }
+        let hist = 10 + (30.0 * n as f64 / self.lambda as f64).ceil() as usize;
+        if self.best_history.len() >= hist {
+            let recent = &self.best_history[self.best_history.len() - hist..];
+            let lo = recent.iter().chain(&self.last_values).copied().fold(f64::INFINITY, f64::min);
+            let hi = recent.iter().chain(&self.last_values).copied().fold(f64::NEG_INFINITY, f64::max);
+            if hi - lo < self.options.tol_fun {
+                return Some(StopReason {
+                    key: "tolfun",
+                    detail: format!(
+                        "function values of the last {hist} generations within {:.1e} after {} generations",
+                        self.options.tol_fun, self.generation
+                    ),
+                });
+            }
+        }
+        if let Some(tol) = self.options.tol_fun_hist
+            && self.best_ever_history.len() > hist
+        {
+            let h = &self.best_ever_history;
+            let gain = h[h.len() - 1 - hist] - h[h.len() - 1];
+            if gain < tol {
+                return Some(StopReason {
+                    key: "tolfunhist",
+                    detail: format!(
+                        "best value improved by {gain:.1e} < {tol:.1e} over the last {hist} generations (after {})",
+                        self.generation
+                    ),
+                });
+            }
+        }
+        if self.generation > 0
+            && (0..n)
+                .all(|i| self.sigma * self.pc[i].abs().max(self.c[i * n + i].sqrt()) < self.options.tol_x)
+        {
+            return Some(StopReason {
+                key: "tolx",
+                detail: format!(
+                    "search steps below {:.1e} after {} generations",
+                    self.options.tol_x, self.generation
+                ),
+            });
+        }
+        None
+    }
+
+    /// Run until a stop rule applies. `f` gets the population (λ × n, row per candidate)
+    /// and writes one value per candidate.
+    pub fn minimize(mut self, mut f: impl FnMut(&[f64], &mut [f64])) -> CmaesResult {
+        let mut values = vec![0.0; self.lambda];
+        let stop = loop {
+            if let Some(s) = self.stop() {
+                break s;
+            }
+            self.ask();
+            f(&self.x, &mut values);
+            self.tell(&values);
+        };
+        CmaesResult {
+            x_best: self.x_best,
+            f_best: self.f_best,
+            mean: self.mean,
+            iterations: self.generation,
+            evaluations: self.evaluations,
+            stop,
+        }
+    }
+}

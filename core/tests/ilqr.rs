@@ -1,0 +1,191 @@
+//! AL-iLQR and its MPC driver: exact Jacobians vs finite differences, constraint gradients,
+//! convergence, monotone inner loop, obstacle avoidance, MPC success.
+//! Run: `cargo test -p craneplan --release --test ilqr`
+
+use craneplan::collision::CollisionChecker;
+use craneplan::dynamics::{State, join_state, state_at_rest, step};
+use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
+use craneplan::model::{ActuatedVector, Data, JointVector, Model, NA};
+use craneplan::planners::goals::GoalSampler;
+use craneplan::planners::ilqr::constraints::{ConstraintSettings, Constraints};
+use craneplan::planners::ilqr::guess::lift_swing_guess;
+use craneplan::planners::ilqr::{AlIlqr, IlqrSettings, MpcSettings, SolveReport, linearize, plan_mpc};
+use craneplan::planners::validation::validate;
+use craneplan::scene::{Obstacles, Scene};
+use num_dual::Dual64;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_state(model: &Model, rng: &mut ChaCha8Rng) -> (State, ActuatedVector) {
+    let l = &model.limits;
+    let mut q = JointVector::from_fn(|i, _| rng.random_range(l.position_lower[i]..l.position_upper[i]));
+    q[4] += craneplan::model::Limits::q5_hanging(q[1], q[2]);
+    let qd = JointVector::from_fn(|i, _| rng.random_range(-1.0..1.0) * l.velocity[i]);
+    let u = ActuatedVector::from_fn(|i, _| rng.random_range(-1.0..1.0) * l.acceleration[i]);
+    (join_state(&q, &qd), u)
+}
+
+#[test]
+fn linearization_matches_central_differences() {
+    let model = Model::default_crane();
+    let mut data = Data::new(&model);
+    let mut dual = Data::<Dual64>::new(&model);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let h = 1e-6;
+    for _ in 0..10 {
+        let (x, u) = random_state(&model, &mut rng);
+        let (next, a, b) = linearize(&model, &mut dual, &x, &u);
+        assert!((next - step(&model, &mut data, &x, &u)).amax() < 1e-12);
+        for j in 0..14 {
+            let mut e = State::zeros();
+            e[j] = h;
+            let fd =
+                (step(&model, &mut data, &(x + e), &u) - step(&model, &mut data, &(x - e), &u)) / (2.0 * h);
+            let err = (fd - a.column(j)).amax();
+            assert!(err < 1e-6 * (1.0 + fd.amax()), "A column {j}: error {err}");
+        }
+        for j in 0..NA {
+            let mut e = ActuatedVector::zeros();
+            e[j] = h;
+            let fd =
+                (step(&model, &mut data, &x, &(u + e)) - step(&model, &mut data, &x, &(u - e))) / (2.0 * h);
+            let err = (fd - b.column(j)).amax();
+            assert!(err < 1e-6 * (1.0 + fd.amax()), "B column {j}: error {err}");
+        }
+    }
+}
+
+#[test]
+fn constraint_gradients_match_central_differences() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let mut c = Constraints::new(&model, &scene, ConstraintSettings::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let h = 1e-6;
+    let (mut rows, mut plus, mut minus) = (Vec::new(), Vec::new(), Vec::new());
+    let mut checked = 0;
+    for _ in 0..20 {
+        let (x, u) = random_state(&model, &mut rng);
+        c.stage(&model, 1, 80, &x, &u, true, &mut rows);
+        assert_eq!(rows.len(), c.num_state() + Constraints::num_control());
+        for j in 0..19 {
+            let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
+            if j < 14 {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up[j - 14] += h;
+                um[j - 14] -= h;
+            }
+            c.stage(&model, 1, 80, &xp, &up, false, &mut plus);
+            c.stage(&model, 1, 80, &xm, &um, false, &mut minus);
+            for (i, r) in rows.iter().enumerate() {
+                let fd = (plus[i].value - minus[i].value) / (2.0 * h);
+                let an: f64 = r.entries().filter(|&(p, _)| p == j).map(|(_, v)| v).sum();
+                // Collision rows are only differentiable away from contact switches.
+                let tol = if i < c.num_collision() { 1e-3 } else { 1e-7 };
+                if i < c.num_collision() && (plus[i].value - minus[i].value).abs() > 1e-3 {
+                    continue;
+                }
+                assert!((fd - an).abs() < tol * (1.0 + fd.abs()), "row {i} dir {j}: fd {fd} analytic {an}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 10_000);
+    // Stage 0 has no state rows, the terminal stage no control rows.
+    let (x, u) = random_state(&model, &mut rng);
+    c.stage(&model, 0, 80, &x, &u, true, &mut rows);
+    assert_eq!(rows.len(), Constraints::num_control());
+    c.stage(&model, 80, 80, &x, &u, true, &mut rows);
+    assert_eq!(rows.len(), c.num_state());
+}
+
+fn check_monotone(r: &SolveReport) {
+    for costs in &r.inner_costs {
+        for w in costs.windows(2) {
+            assert!(w[1] < w[0], "inner AL cost increased: {} -> {}", w[0], w[1]);
+        }
+    }
+}
+
+fn start_state(model: &Model) -> State {
+    state_at_rest(&model.start_configuration())
+}
+
+#[test]
+fn converges_without_obstacles_and_cost_decreases_monotonically() {
+    let model = Model::default_crane();
+    let scene = Scene::truck_only();
+    let mut goals = GoalSampler::new(&model, &scene, 11);
+    for _ in 0..3 {
+        let goal = goals.sample().unwrap();
+        let mut s = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
+        s.initialize(&start_state(&model), vec![ActuatedVector::zeros(); 80]);
+        let t = std::time::Instant::now();
+        let mut r = s.solve();
+        check_monotone(&r);
+        if r.stop.key != "converged" || (s.xs[80] - s.goal()).fixed_rows::<7>(0).amax() > 0.05 {
+            // The direct path is blocked by the stake wall: start from the lift guess.
+            s.initialize(&start_state(&model), lift_swing_guess(&model, &start_state(&model), &goal, 80));
+            r = s.solve();
+        }
+        eprintln!(
+            "goal {goal:?}: {:?} {} iters {} outer, cost {:.4}, viol {:.2e}, {:.3} s",
+            r.stop.key,
+            r.iterations,
+            r.outer_iterations,
+            r.cost,
+            r.max_violation,
+            t.elapsed().as_secs_f64()
+        );
+        assert_eq!(r.stop.key, "converged", "{:?} worst {:?}", r.stop, s.worst_constraint());
+        assert!(r.max_violation <= 1e-3);
+        check_monotone(&r);
+        let end = s.xs.last().unwrap();
+        assert!((end - s.goal()).fixed_rows::<7>(0).amax() < 0.05, "end {end:?}");
+    }
+}
+
+/// A goal low behind the wall (h = 1.5 m): the gripper must pass over it.
+fn goal_behind_wall(model: &Model, scene: &Scene) -> ActuatedVector {
+    let mut goals = GoalSampler::new(model, scene, 21);
+    let mut data = Data::new(model);
+    loop {
+        let g = goals.sample().unwrap();
+        forward_kinematics(model, &mut data, &hanging_configuration(model, &g));
+        let p = gripper_position(model, &data);
+        if p.y > 4.0 && p.x > 0.5 && p.x < 5.0 && p.z < 1.2 {
+            return g;
+        }
+    }
+}
+
+#[test]
+fn mpc_reaches_goal_behind_the_wall_without_collision() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let goal = goal_behind_wall(&model, &scene);
+    let r = plan_mpc(&model, &scene, &goal, &MpcSettings::default());
+    let mut checker = CollisionChecker::new(&model, &scene);
+    let v = validate(&model, &mut checker, &r.trajectory, &goal);
+    eprintln!(
+        "goal {goal:?}: {:?} steps {} {:.3} s gripper {:.4} m, validation {v:?}",
+        r.stop, r.steps, r.compute_time_s, r.gripper_error
+    );
+    assert!(r.success, "{:?}", r.stop);
+    assert!(r.gripper_error <= 0.05);
+    let traj = &r.trajectory;
+    assert_eq!(traj.u.as_ref().unwrap().len() + 1, traj.len());
+    // Wall: its obstacle index is the last one; the crane never comes within it.
+    let wall = scene.obstacle_id("wall").unwrap();
+    let mut data = Data::new(&model);
+    for q in &traj.q {
+        let d = checker.signed_distances(&model, &mut data, q);
+        for p in d.iter().filter(|p| p.obstacle == wall) {
+            assert!(p.distance > 0.0, "wall penetrated: {p:?}");
+        }
+    }
+    assert!(v.max_velocity_ratio <= 1.0 && v.max_acceleration_ratio <= 1.0 + 1e-12, "{v:?}");
+    assert_eq!(v.max_position_violation, 0.0);
+}

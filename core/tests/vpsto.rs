@@ -1,0 +1,138 @@
+use craneplan::planners::vpsto::cmaes::{Cmaes, CmaesOptions};
+
+fn run(
+    f: fn(&[f64]) -> f64,
+    n: usize,
+    seed: u64,
+    max_iterations: usize,
+) -> craneplan::planners::vpsto::cmaes::CmaesResult {
+    let opts = CmaesOptions { sigma0: 0.5, max_iterations, seed, ..CmaesOptions::default() };
+    Cmaes::new(&vec![0.7; n], opts).minimize(|pop, out| {
+        for (k, v) in out.iter_mut().enumerate() {
+            *v = f(&pop[k * n..(k + 1) * n]);
+        }
+    })
+}
+
+fn sphere(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum()
+}
+
+fn ellipsoid(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    x.iter().enumerate().map(|(i, v)| 1e6f64.powf(i as f64 / (n - 1.0)) * v * v).sum()
+}
+
+fn rosenbrock(x: &[f64]) -> f64 {
+    x.windows(2).map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2)).sum()
+}
+
+#[test]
+fn cmaes_sphere() {
+    let r = run(sphere, 10, 1, 2000);
+    assert!(r.f_best < 1e-10, "{r:?}");
+    assert_ne!(r.stop.key, "iteration_cap");
+}
+
+#[test]
+fn cmaes_ellipsoid() {
+    let r = run(ellipsoid, 10, 2, 5000);
+    assert!(r.f_best < 1e-8, "{r:?}");
+}
+
+#[test]
+fn cmaes_rosenbrock() {
+    let r = run(rosenbrock, 8, 3, 5000);
+    assert!(r.f_best < 1e-8, "{:?} {}", r.stop, r.f_best);
+    assert!(r.x_best.iter().all(|v| (v - 1.0).abs() < 1e-3));
+}
+
+#[test]
+fn cmaes_is_deterministic_for_a_seed() {
+    let a = run(rosenbrock, 6, 7, 300);
+    let b = run(rosenbrock, 6, 7, 300);
+    let c = run(rosenbrock, 6, 8, 300);
+    assert_eq!(a, b);
+    assert_ne!(a.x_best, c.x_best);
+}
+
+use craneplan::Model;
+use craneplan::collision::CollisionChecker;
+use craneplan::planners::goals::GoalSampler;
+use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, VpstoSettings, optimize, plan};
+use craneplan::scene::Scene;
+
+#[test]
+fn whitening_round_trips_and_rollout_matches_spline() {
+    let space = ViaPointSpace::new(&[0.0, 1.0], &[2.0, -1.0], &[1.0, 1.0], &[2.0, 2.0], 10, 50);
+    let x: Vec<f64> = (0..space.dim()).map(|i| (i as f64 * 0.37).sin()).collect();
+    let via = space.via_points(&x);
+    let back = space.whiten(&via);
+    for (a, b) in x.iter().zip(&back) {
+        assert!((a - b).abs() < 1e-9);
+    }
+    let ro = space.rollout(&x);
+    let sp = space.spline(&x);
+    for (k, &s) in space.basis.phases.iter().enumerate() {
+        let (q, _, _) = sp.eval(s);
+        for j in 0..2 {
+            assert!((ro.position(0, k, j) - q[j]).abs() < 1e-9);
+        }
+    }
+    let t = ro.duration(0, &space.v_max, &space.a_max);
+    assert!((t - sp.min_duration(&space.basis, &space.v_max, &space.a_max)).abs() < 1e-9);
+    assert_eq!(ro.violations(0, t, &space.v_max, &space.a_max), 0);
+    assert!(ro.violations(0, 0.5 * t, &space.v_max, &space.a_max) > 0);
+    // The straight line reproduces equally spaced via-points.
+    let line = space.via_points(&space.straight_line());
+    assert!((line[0][0] - 2.0 / 9.0).abs() < 1e-9);
+}
+
+/// The reference-mirror problem (issue 3), one seed, fewer generations than the benchmark.
+#[test]
+fn reference_mirror_reaches_reference_quality() {
+    let space = ViaPointSpace::new(
+        &[0.0; 5],
+        &[1.0; 5],
+        &[1.0, 1.0, 1.0, 0.8, 0.8],
+        &[4.0, 4.0, 4.0, 6.0, 6.0],
+        10,
+        100,
+    );
+    let opts = CmaesOptions {
+        popsize: Some(50),
+        sigma0: 0.5,
+        max_iterations: 600,
+        tol_fun: 1e-6,
+        seed: 1,
+        ..CmaesOptions::default()
+    };
+    let cost = |ro: &Rollouts, c: usize| {
+        let t = ro.duration(c, &space.v_max, &space.a_max);
+        let cols: [&[f64]; 5] = std::array::from_fn(|j| ro.positions(c, j));
+        let inside = (0..100).filter(|&k| cols.iter().all(|p| (p[k] - 0.5).abs() < 0.25)).count();
+        t + 10.0 * inside as f64 + 2.0 * ro.violations(c, t, &space.v_max, &space.a_max) as f64
+    };
+    let a = optimize(&space, &vec![0.0; space.dim()], opts.clone(), false, cost);
+    assert!(a.cost < 1.78, "final T {}", a.cost);
+    let b = optimize(&space, &vec![0.0; space.dim()], opts, true, cost);
+    assert_eq!(a.x, b.x, "parallel evaluation must not change the result");
+}
+
+#[test]
+fn crane_plan_is_valid_and_deterministic() {
+    let model = Model::default_crane();
+    let scene = Scene::truck_only();
+    let checker = CollisionChecker::new(&model, &scene);
+    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let settings = VpstoSettings { max_iterations: 40, seed: 5, ..VpstoSettings::default() };
+    let r = plan(&model, &checker, &model.start_qa, &goal, &settings);
+    assert_eq!(r.via_points.len(), 8);
+    assert!(r.duration > 0.0 && r.iterations <= 40);
+    assert!((r.trajectory.duration() - r.duration).abs() < 1e-9);
+    assert!(r.validation.points >= 1000);
+    assert!(r.validation.max_velocity_ratio <= 1.0 + 1e-6, "{:?}", r.validation);
+    assert!(r.validation.goal_error < 0.05, "{:?}", r.validation);
+    let r2 = plan(&model, &checker, &model.start_qa, &goal, &settings);
+    assert_eq!(r.via_points, r2.via_points);
+}
