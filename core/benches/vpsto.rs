@@ -8,19 +8,12 @@
 //! With `crane` as an argument it also plans crane motions for sampled goals per scenario.
 
 use craneplan::planners::vpsto::cmaes::CmaesOptions;
-use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, optimize};
+use craneplan::planners::vpsto::{Rollouts, mirror, optimize};
 use std::time::Instant;
 
 /// Returns (final T, cost, CPU seconds, generations, stop key).
 fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, usize, &'static str) {
-    let space = ViaPointSpace::new(
-        &[0.0; 5],
-        &[1.0; 5],
-        &[1.0, 1.0, 1.0, 0.8, 0.8],
-        &[4.0, 4.0, 4.0, 6.0, 6.0],
-        10,
-        100,
-    );
+    let space = mirror::space();
     let opts = CmaesOptions {
         popsize: Some(50),
         sigma0: 0.5,
@@ -32,14 +25,7 @@ fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, us
         seed,
     };
     let t0 = cpu_time();
-    let cost = |ro: &Rollouts, c: usize| {
-        let t = ro.duration(c, &space.v_max, &space.a_max);
-        let k_pts = ro.pos.nrows();
-        let inside =
-            (0..k_pts).filter(|&k| (0..5).all(|j| (ro.position(c, k, j) - 0.5).abs() < 0.25)).count();
-        let viol = ro.violations(c, t, &space.v_max, &space.a_max);
-        t + 1000.0 * inside as f64 / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
-    };
+    let cost = |ro: &Rollouts, c: usize| mirror::cost(&space, ro, c);
     let r = optimize(&space, &vec![0.0; space.dim()], opts, false, cost);
     let cpu = cpu_time() - t0;
     let ro = space.rollout(&r.x);

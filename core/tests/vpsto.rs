@@ -59,7 +59,7 @@ fn cmaes_is_deterministic_for_a_seed() {
 use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::planners::goals::GoalSampler;
-use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, VpstoSettings, optimize, plan};
+use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, VpstoSettings, mirror, optimize, plan};
 use craneplan::scene::Scene;
 
 #[test]
@@ -91,14 +91,7 @@ fn whitening_round_trips_and_rollout_matches_spline() {
 /// The reference-mirror problem (issue 3), one seed, fewer generations than the benchmark.
 #[test]
 fn reference_mirror_reaches_reference_quality() {
-    let space = ViaPointSpace::new(
-        &[0.0; 5],
-        &[1.0; 5],
-        &[1.0, 1.0, 1.0, 0.8, 0.8],
-        &[4.0, 4.0, 4.0, 6.0, 6.0],
-        10,
-        100,
-    );
+    let space = mirror::space();
     let opts = CmaesOptions {
         popsize: Some(50),
         sigma0: 0.5,
@@ -107,12 +100,7 @@ fn reference_mirror_reaches_reference_quality() {
         seed: 1,
         ..CmaesOptions::default()
     };
-    let cost = |ro: &Rollouts, c: usize| {
-        let t = ro.duration(c, &space.v_max, &space.a_max);
-        let cols: [&[f64]; 5] = std::array::from_fn(|j| ro.positions(c, j));
-        let inside = (0..100).filter(|&k| cols.iter().all(|p| (p[k] - 0.5).abs() < 0.25)).count();
-        t + 10.0 * inside as f64 + 2.0 * ro.violations(c, t, &space.v_max, &space.a_max) as f64
-    };
+    let cost = |ro: &Rollouts, c: usize| mirror::cost(&space, ro, c);
     let a = optimize(&space, &vec![0.0; space.dim()], opts.clone(), false, cost);
     assert!(a.cost < 1.78, "final T {}", a.cost);
     let b = optimize(&space, &vec![0.0; space.dim()], opts, true, cost);

@@ -14,6 +14,7 @@
 //! reference-mirror point-robot benchmark); [`plan`] is the crane planner.
 
 pub mod cmaes;
+pub mod mirror;
 
 use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
