@@ -100,6 +100,14 @@ fn bench(c: &mut Criterion) {
             black_box(jac)
         })
     });
+    // What the iLQR uses: the structured Jacobian (13 Dual64 passes of (4.9) + CRBA).
+    let mut scratch = craneplan::planners::ilqr::LinearizeScratch::new(&model);
+    c.bench_function("ilqr_linearize", |b| {
+        b.iter(|| {
+            let (q, qd, u) = black_box(next());
+            black_box(craneplan::planners::ilqr::linearize(&model, &mut scratch, &join_state(&q, &qd), &u))
+        })
+    });
 }
 
 criterion_group!(benches, bench);

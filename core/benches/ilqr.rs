@@ -1,7 +1,8 @@
 //! AL-iLQR MPC on sampled goals (GoalSampler, seed 7): success rate, wall time per full
 //! trajectory, final gripper error, limit ratios from the dense validation, per scenario.
 //! Run: `cargo bench -p craneplan --bench ilqr` (env `ILQR_GOALS`, default 20; `ILQR_RESOLVE` iterations per re-solve,
-//! default 1; `ILQR_EVERY` re-solve period in steps, default 1;
+//! default 1; `ILQR_EVERY` re-solve period in steps, default 1; `ILQR_ALWAYS_RESOLVE` set:
+//! re-solve at every step even once the plan reaches the goal;
 //! `ILQR_SCENES` = comma list of `none`, `wall`, `wall-behind` (wall scene, only goals
 //! in the wall's shadow: behind it and below its top); default `none,wall`).
 
@@ -32,6 +33,9 @@ fn main() {
         "settings: resolve_iterations {} resolve_every {}",
         settings.resolve_iterations, settings.resolve_every
     );
+    if std::env::var("ILQR_ALWAYS_RESOLVE").is_ok() {
+        settings.stop_resolving_at_goal = false;
+    }
     if std::env::var("ILQR_DUAL").is_ok() {
         settings.resolve_dual_update = true;
     }

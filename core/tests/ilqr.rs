@@ -9,10 +9,11 @@ use craneplan::model::{ActuatedVector, Data, JointVector, Model, NA};
 use craneplan::planners::goals::GoalSampler;
 use craneplan::planners::ilqr::constraints::{ConstraintSettings, Constraints};
 use craneplan::planners::ilqr::guess::lift_swing_guess;
-use craneplan::planners::ilqr::{AlIlqr, IlqrSettings, MpcSettings, SolveReport, linearize, plan_mpc};
+use craneplan::planners::ilqr::{
+    AlIlqr, IlqrSettings, LinearizeScratch, MpcSettings, SolveReport, linearize, plan_mpc,
+};
 use craneplan::planners::validation::validate;
 use craneplan::scene::{Obstacles, Scene};
-use num_dual::Dual64;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -29,7 +30,7 @@ fn random_state(model: &Model, rng: &mut ChaCha8Rng) -> (State, ActuatedVector) 
 fn linearization_matches_central_differences() {
     let model = Model::default_crane();
     let mut data = Data::new(&model);
-    let mut dual = Data::<Dual64>::new(&model);
+    let mut dual = LinearizeScratch::new(&model);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let h = 1e-6;
     for _ in 0..10 {
@@ -64,9 +65,11 @@ fn constraint_gradients_match_central_differences() {
     let h = 1e-6;
     let (mut rows, mut plus, mut minus) = (Vec::new(), Vec::new(), Vec::new());
     let mut checked = 0;
+    // Nonzero multipliers: every collision row is evaluated exactly (no culling).
+    let exact = vec![1.0; c.num_state() + Constraints::num_control()];
     for _ in 0..20 {
         let (x, u) = random_state(&model, &mut rng);
-        c.stage(&model, 1, 80, &x, &u, true, &mut rows);
+        c.stage(&model, 1, 80, &x, &u, true, &exact, &mut rows);
         assert_eq!(rows.len(), c.num_state() + Constraints::num_control());
         for j in 0..19 {
             let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
@@ -77,8 +80,8 @@ fn constraint_gradients_match_central_differences() {
                 up[j - 14] += h;
                 um[j - 14] -= h;
             }
-            c.stage(&model, 1, 80, &xp, &up, false, &mut plus);
-            c.stage(&model, 1, 80, &xm, &um, false, &mut minus);
+            c.stage(&model, 1, 80, &xp, &up, false, &exact, &mut plus);
+            c.stage(&model, 1, 80, &xm, &um, false, &exact, &mut minus);
             for (i, r) in rows.iter().enumerate() {
                 let fd = (plus[i].value - minus[i].value) / (2.0 * h);
                 let an: f64 = r.entries().filter(|&(p, _)| p == j).map(|(_, v)| v).sum();
@@ -95,10 +98,53 @@ fn constraint_gradients_match_central_differences() {
     assert!(checked > 10_000);
     // Stage 0 has no state rows, the terminal stage no control rows.
     let (x, u) = random_state(&model, &mut rng);
-    c.stage(&model, 0, 80, &x, &u, true, &mut rows);
+    c.stage(&model, 0, 80, &x, &u, true, &[], &mut rows);
     assert_eq!(rows.len(), Constraints::num_control());
-    c.stage(&model, 80, 80, &x, &u, true, &mut rows);
+    c.stage(&model, 80, 80, &x, &u, true, &[], &mut rows);
     assert_eq!(rows.len(), c.num_state());
+}
+
+/// Rows with zero multipliers whose pair is farther apart than the margin are culled
+/// (bounding-box test instead of GJK): they must be exactly the inactive ones, with a
+/// value that bounds the exact one from above and stays negative.
+#[test]
+fn culled_collision_rows_are_inactive_upper_bounds() {
+    let model = Model::default_crane();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let (mut culled_rows, mut exact_rows) = (Vec::new(), Vec::new());
+    for obstacles in
+        [Obstacles::Wall { height: 2.0 }, Obstacles::Trees { positions: vec![[1.5, 4.0], [4.0, 5.5]] }]
+    {
+        let scene = Scene::new(&obstacles);
+        let mut c = Constraints::new(&model, &scene, ConstraintSettings::default());
+        let exact = vec![1.0; c.num_state() + Constraints::num_control()];
+        let (mut culled, mut kept) = (0, 0);
+        for _ in 0..200 {
+            let (x, u) = random_state(&model, &mut rng);
+            c.stage(&model, 1, 80, &x, &u, true, &[], &mut culled_rows);
+            c.stage(&model, 1, 80, &x, &u, true, &exact, &mut exact_rows);
+            for i in 0..c.num_collision() {
+                let (a, e) = (&culled_rows[i], &exact_rows[i]);
+                if a.len == 0 {
+                    culled += 1;
+                    assert!(
+                        e.value < 0.0 && a.value < 0.0,
+                        "culled row {i} is active: {} / {}",
+                        a.value,
+                        e.value
+                    );
+                    assert!(a.value >= e.value - 1e-12, "culled value {} below exact {}", a.value, e.value);
+                } else {
+                    kept += 1;
+                    assert_eq!(a, e, "kept row {i} differs");
+                }
+            }
+            for i in c.num_collision()..exact_rows.len() {
+                assert_eq!(culled_rows[i], exact_rows[i]);
+            }
+        }
+        assert!(culled > 0 && kept > 0, "culled {culled}, kept {kept}");
+    }
 }
 
 fn check_monotone(r: &SolveReport) {

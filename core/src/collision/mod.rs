@@ -304,6 +304,18 @@ impl CollisionChecker {
         }
     }
 
+    /// A lower bound of one pair's distance for the placements of the last
+    /// [`Self::update`]: the gap between the body's and the obstacle's axis-aligned
+    /// bounding boxes (0 when they overlap), m. Costs a few comparisons instead of a GJK
+    /// query, so callers that only need distances below some threshold can skip far pairs.
+    pub fn aabb_gap_at_update(&self, body: usize, obstacle: usize) -> f64 {
+        let (s, g) = (&self.states[body], &self.obstacle_geom[obstacle]);
+        let gap = Vector3::from_fn(|i, _| {
+            (g.aabb_min[i] - s.aabb_max[i]).max(s.aabb_min[i] - g.aabb_max[i]).max(0.0)
+        });
+        gap.norm()
+    }
+
     /// Signed distance of one pair for the placements of the last [`Self::update`].
     pub fn pair_at_update(&mut self, body: usize, obstacle: usize) -> PairDistance {
         let (s, g) = (&self.states[body], &self.obstacle_geom[obstacle]);

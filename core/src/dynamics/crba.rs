@@ -1,7 +1,10 @@
 //! Composite Rigid Body Algorithm for the mass matrix (Featherstone Table 6.2, body frames).
 
 use super::rnea::rnea_after_fk;
-use super::{MassMatrix, check_data, lift_inertia, motion_subspace, multiplier, parent_placement};
+use super::{
+    MassMatrix, check_data, first_non_actuated_body, lift_inertia, motion_subspace, multiplier,
+    parent_placement,
+};
 use crate::kinematics::forward_kinematics;
 use crate::model::{Data, JointVector, Model, NON_ACTUATED};
 use crate::spatial::Real;
@@ -78,7 +81,7 @@ pub(super) fn non_actuated_block_after_fk<T: Real>(model: &Model, data: &mut Dat
     check_data(model, data);
     let is_na = |coord: usize| NON_ACTUATED.contains(&coord);
     let n = model.bodies.len();
-    let Some(first) = model.bodies.iter().position(|b| is_na(b.coord)) else {
+    let Some(first) = first_non_actuated_body(model) else {
         return Matrix2::zeros();
     };
     for i in first..n {

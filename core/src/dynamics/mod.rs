@@ -52,8 +52,8 @@ pub use crba::{crba, mass_matrix_and_bias};
 pub use energy::{GrappleEnergy, grapple_energy};
 pub use rnea::{bias, gravity, rnea};
 pub use underactuated::{
-    NNA, NX, NonActuatedVector, State, continuous_acceleration, friction, join_state,
-    non_actuated_acceleration, split_state, state_at_rest, step,
+    NNA, NX, NonActuatedVector, State, continuous_acceleration, friction, integrate, join_state,
+    non_actuated_acceleration, non_actuated_after_fk, split_state, state_at_rest, step,
 };
 
 use crate::model::{Body, JointKind, Model};
@@ -99,4 +99,10 @@ fn check_data<T: Real>(model: &Model, data: &crate::model::Data<T>) {
         model.bodies.len(),
         "Data was created for a different Model (body count differs)"
     );
+}
+
+/// Index of the first body moved by a non-actuated joint (q5, q6): the root of the
+/// grapple's subtree, which (topological order) spans all later bodies that can load q5, q6.
+pub(crate) fn first_non_actuated_body(model: &Model) -> Option<usize> {
+    model.bodies.iter().position(|b| crate::model::NON_ACTUATED.contains(&b.coord))
 }

@@ -51,6 +51,21 @@ pub(super) fn rnea_after_fk<T: Real>(
     qdd: Option<&JointVector<T>>,
     with_gravity: bool,
 ) -> JointVector<T> {
+    rnea_after_fk_from(model, data, qd, qdd, with_gravity, 0)
+}
+
+/// [`rnea_after_fk`] for the joints of bodies `first..` only (the bodies are in
+/// topological order, so a body's descendants come after it): the forward pass still
+/// runs over every body, but net forces and the backward pass only over `first..`. The
+/// other entries of the result are zero. `first = 0` is the full RNEA.
+pub(super) fn rnea_after_fk_from<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    qd: Option<&JointVector<T>>,
+    qdd: Option<&JointVector<T>>,
+    with_gravity: bool,
+    first: usize,
+) -> JointVector<T> {
     check_data(model, data);
     // Base-acceleration trick: accelerating the world by −g upwards is equivalent to
     // gravity acting on every body, and keeps the recursion free of weight terms.
@@ -78,20 +93,22 @@ pub(super) fn rnea_after_fk<T: Real>(
         if let Some(qdd) = qdd {
             a = a.add(&s.scale(qdd[body.coord] * m));
         }
-        let inertia = lift_inertia::<T>(&body.inertia);
-        let momentum = inertia.mul_motion(&v);
-        data.force[i] = inertia.mul_motion(&a).add(&v.cross_force(&momentum));
+        if i >= first {
+            let inertia = lift_inertia::<T>(&body.inertia);
+            let momentum = inertia.mul_motion(&v);
+            data.force[i] = inertia.mul_motion(&a).add(&v.cross_force(&momentum));
+        }
         data.velocity[i] = v;
         data.acceleration[i] = a;
     }
 
     // Backward pass: project each subtree's force on its joint, hand it to the parent.
     let mut tau = JointVector::<T>::zeros();
-    for (i, body) in model.bodies.iter().enumerate().rev() {
+    for (i, body) in model.bodies.iter().enumerate().skip(first).rev() {
         let s = motion_subspace::<T>(body);
         let f = data.force[i];
         tau[body.coord] += s.dot(&f) * multiplier::<T>(body);
-        if let Some(p) = body.parent {
+        if let Some(p) = body.parent.filter(|&p| p >= first) {
             let f_in_parent = parent_placement(data, i).act_force(&f);
             data.force[p] = data.force[p].add(&f_in_parent);
         }

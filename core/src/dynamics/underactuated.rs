@@ -2,7 +2,8 @@
 //! discrete state equation (4.10).
 
 use super::crba::non_actuated_block_after_fk;
-use super::rnea::rnea_after_fk;
+use super::first_non_actuated_body;
+use super::rnea::rnea_after_fk_from;
 use crate::kinematics::forward_kinematics;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NON_ACTUATED, NQ};
 use crate::spatial::{Real, real};
@@ -66,14 +67,19 @@ pub fn non_actuated_acceleration<T: Real>(
     non_actuated_after_fk(model, data, qd, u)
 }
 
-fn non_actuated_after_fk<T: Real>(
+/// [`non_actuated_acceleration`] on placements already in `data`: `forward_kinematics`
+/// of the same `q` must have run on `data` (for several velocities or controls at one
+/// configuration, e.g. derivatives with respect to `q̇` only).
+pub fn non_actuated_after_fk<T: Real>(
     model: &Model,
     data: &mut Data<T>,
     qd: &JointVector<T>,
     u: &ActuatedVector<T>,
 ) -> NonActuatedVector<T> {
     let qdd = with_actuated(u, &NonActuatedVector::zeros());
-    let tau = rnea_after_fk(model, data, Some(qd), Some(&qdd), true);
+    // Only the grapple's subtree loads q5 and q6: net forces of the other bodies are not needed.
+    let first = first_non_actuated_body(model).unwrap_or(0);
+    let tau = rnea_after_fk_from(model, data, Some(qd), Some(&qdd), true, first);
     let d = non_actuated_block_after_fk(model, data);
     let [i5, i6] = NON_ACTUATED;
     let r0 = tau[i5] + qd[i5] * real(model.viscous_friction[i5]);
@@ -107,6 +113,18 @@ pub fn continuous_acceleration<T: Real>(
 pub fn step<T: Real>(model: &Model, data: &mut Data<T>, x: &State<T>, u: &ActuatedVector<T>) -> State<T> {
     let (q, qd) = split_state(x);
     let qdd = continuous_acceleration(model, data, &q, &qd, u);
+    integrate(model, &q, &qd, &qdd)
+}
+
+/// The integration rule of [`step`]: `q⁺ = q + q̇ Ts + ½ q̈ Ts²`, `q̇⁺ = q̇ + q̈ Ts` with the
+/// acceleration `qdd` (rad/s², m/s²) held over `Ts = model.sampling_time`.
+#[inline]
+pub fn integrate<T: Real>(
+    model: &Model,
+    q: &JointVector<T>,
+    qd: &JointVector<T>,
+    qdd: &JointVector<T>,
+) -> State<T> {
     let ts = real::<T>(model.sampling_time);
     let half_ts2 = ts * ts * real(0.5);
     join_state(&(q + qd * ts + qdd * half_ts2), &(qd + qdd * ts))

@@ -12,14 +12,13 @@
 //!   is below the tolerance.
 
 use super::constraints::{ConstraintRow, ConstraintSettings, Constraints};
-use super::{ControlMatrix, StateMatrix, linearize};
+use super::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
 use crate::dynamics::{NX, State, state_at_rest, step};
 use crate::kinematics::hanging_configuration;
 use crate::model::{ActuatedVector, Data, Model, NA};
 use crate::planners::StopReason;
 use crate::scene::Scene;
 use nalgebra::{SMatrix, SVector};
-use num_dual::Dual64;
 
 const NZ: usize = NX + NA;
 type ZVector = SVector<f64, NZ>;
@@ -149,7 +148,7 @@ pub struct AlIlqr<'m> {
     pub weights: CostWeights,
     constraints: Constraints,
     data: Data,
-    dual: Data<Dual64>,
+    dual: LinearizeScratch,
     goal: State,
     /// States x_0..x_N of the current iterate.
     pub xs: Vec<State>,
@@ -179,7 +178,7 @@ impl<'m> AlIlqr<'m> {
             weights: CostWeights::table_4_3(),
             constraints: Constraints::new(model, scene, settings.constraints),
             data: Data::new(model),
-            dual: Data::new(model),
+            dual: LinearizeScratch::new(model),
             goal,
             xs: Vec::new(),
             us: Vec::new(),
@@ -210,6 +209,7 @@ impl<'m> AlIlqr<'m> {
         self.us = us;
         self.xs = rollout(self.model, &mut self.data, x0, &self.us);
         self.rows = vec![Vec::new(); n + 1];
+        self.lambda.clear();
         self.linearize_all();
         self.lambda = self.rows.iter().map(|r| vec![0.0; r.len()]).collect();
         self.mu = self.rows.iter().map(|r| vec![self.settings.penalty_initial; r.len()]).collect();
@@ -261,6 +261,7 @@ impl<'m> AlIlqr<'m> {
                     &self.xs[k],
                     self.us.get(k).unwrap_or(&ActuatedVector::zeros()),
                     true,
+                    &self.lambda[k],
                     &mut r,
                 );
                 self.rows[k] = r;
@@ -433,15 +434,46 @@ impl<'m> AlIlqr<'m> {
     /// Jacobians of the dynamics and constraint rows with gradients along the iterate.
     fn linearize_all(&mut self) {
         let n = self.settings.horizon;
-        let (a, b) = linearize_trajectory(self.model, &mut self.dual, &self.xs, &self.us);
-        self.a = a;
-        self.b = b;
-        self.rows.resize(n + 1, Vec::new());
-        for k in 0..=n {
-            let mut r = std::mem::take(&mut self.rows[k]);
-            let u = self.us.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
-            self.constraints.stage(self.model, k, n, &self.xs[k], &u, true, &mut r);
-            self.rows[k] = r;
+        let zero = ActuatedVector::zeros();
+        let (xs, us, lambda) = (&self.xs, &self.us, &self.lambda);
+        let model = self.model;
+        let stage = |scratch: &mut LinearizeScratch, c: &mut Constraints, k: usize| {
+            let u = us.get(k).unwrap_or(&zero);
+            let jac = (k < n).then(|| {
+                let (_, a, b) = linearize(model, scratch, &xs[k], u);
+                (a, b)
+            });
+            let mut rows = Vec::new();
+            c.stage(model, k, n, &xs[k], u, true, lambda.get(k).map_or(&[][..], |l| &l[..]), &mut rows);
+            (jac, rows)
+        };
+        #[cfg(feature = "parallel")]
+        let out: Vec<_> = {
+            use rayon::prelude::*;
+            let constraints = &self.constraints;
+            (0..n + 1)
+                .into_par_iter()
+                .with_min_len(8)
+                .map_init(
+                    || (LinearizeScratch::new(model), constraints.clone()),
+                    |(scratch, c), k| stage(scratch, c, k),
+                )
+                .collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let out: Vec<_> = {
+            let (scratch, c) = (&mut self.dual, &mut self.constraints);
+            (0..n + 1).map(|k| stage(scratch, c, k)).collect()
+        };
+        self.a.clear();
+        self.b.clear();
+        self.rows.clear();
+        for (jac, rows) in out {
+            if let Some((a, b)) = jac {
+                self.a.push(a);
+                self.b.push(b);
+            }
+            self.rows.push(rows);
         }
     }
 
@@ -573,7 +605,7 @@ impl<'m> AlIlqr<'m> {
                 self.cand_x[k + 1] = step(self.model, &mut self.data, &x, &u);
             }
             let u = self.cand_u.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
-            self.constraints.stage(self.model, k, n, &x, &u, false, &mut rows);
+            self.constraints.stage(self.model, k, n, &x, &u, false, &self.lambda[k], &mut rows);
             if k > 0 {
                 // Tunnelling guard: a step that pushes a body deep into an obstacle it
                 // was not already inside is rejected (the penetration normal of a thin
@@ -604,40 +636,4 @@ pub fn rollout(model: &Model, data: &mut Data, x0: &State, us: &[ActuatedVector]
         xs.push(x);
     }
     xs
-}
-
-/// Jacobians `(A_k, B_k)` along a trajectory, in parallel where the `parallel` feature is on.
-fn linearize_trajectory(
-    model: &Model,
-    dual: &mut Data<Dual64>,
-    xs: &[State],
-    us: &[ActuatedVector],
-) -> (Vec<StateMatrix>, Vec<ControlMatrix>) {
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        let _ = dual;
-        let out: Vec<(StateMatrix, ControlMatrix)> = (0..us.len())
-            .into_par_iter()
-            .with_min_len(8)
-            .map_init(
-                || Data::<Dual64>::new(model),
-                |d, k| {
-                    let (_, a, b) = linearize(model, d, &xs[k], &us[k]);
-                    (a, b)
-                },
-            )
-            .collect();
-        out.into_iter().unzip()
-    }
-    #[cfg(not(feature = "parallel"))]
-    {
-        us.iter()
-            .zip(xs)
-            .map(|(u, x)| {
-                let (_, a, b) = linearize(model, dual, x, u);
-                (a, b)
-            })
-            .unzip()
-    }
 }

@@ -12,7 +12,7 @@
 //! velocity and acceleration limits are scaled by `limit_fraction` (default 0.97);
 //! position limits are pulled in by `position_margin` (default 0.005 rad / m).
 
-use crate::collision::{CollisionChecker, PairDistance};
+use crate::collision::CollisionChecker;
 use crate::dynamics::{NX, State, split_state};
 use crate::model::{ActuatedVector, Data, JointVector, Limits, Model, NA, NQ};
 use crate::scene::Scene;
@@ -77,13 +77,11 @@ impl Default for ConstraintSettings {
     }
 }
 
-/// Constraint evaluator for one scene.
-#[derive(Debug)]
+/// Constraint evaluator for one scene (cloned per worker thread).
+#[derive(Clone, Debug)]
 pub struct Constraints {
     checker: CollisionChecker,
     data: Data,
-    pairs: Vec<PairDistance>,
-    gradients: Vec<JointVector>,
     pub settings: ConstraintSettings,
     limits: Limits,
 }
@@ -93,8 +91,6 @@ impl Constraints {
         Constraints {
             checker: CollisionChecker::new(model, scene),
             data: Data::new(model),
-            pairs: Vec::new(),
-            gradients: Vec::new(),
             settings,
             limits: model.limits.clone(),
         }
@@ -121,49 +117,27 @@ impl Constraints {
     }
 
     /// Append the state rows at `x` to `rows`; gradients only if `jacobian` (else empty).
-    pub fn state_rows(&mut self, model: &Model, x: &State, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
+    ///
+    /// `lambda` are the stage's multipliers in row order (empty = all zero). A collision
+    /// row whose multiplier is zero and whose pair's bounding boxes are farther apart than
+    /// the margin is inactive whatever the exact distance: it contributes nothing to the
+    /// augmented Lagrangian or its derivatives. Such a row gets the cheap upper bound
+    /// `margin − aabb_gap` (< 0) as its value and no gradient instead of a GJK query.
+    pub fn state_rows(
+        &mut self,
+        model: &Model,
+        x: &State,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut Vec<ConstraintRow>,
+    ) {
         let (q, qd) = split_state(x);
-        let margin = self.settings.collision_margin;
-        if jacobian {
-            self.checker.signed_distances_with_gradients(
-                model,
-                &mut self.data,
-                &q,
-                &mut self.pairs,
-                &mut self.gradients,
-            );
-            for (p, g) in self.pairs.iter().zip(&self.gradients) {
-                let e: [(usize, f64); NQ] = std::array::from_fn(|j| (j, -g[j]));
-                rows.push(ConstraintRow::new(margin - p.distance, &e));
-            }
-        } else {
-            self.checker.signed_distances_into(model, &mut self.data, &q, &mut self.pairs);
-            for p in &self.pairs {
-                rows.push(ConstraintRow::new(margin - p.distance, &[]));
-            }
-        }
+        self.collision_rows(model, &q, None, jacobian, lambda, rows);
         if self.settings.midpoint_rows {
             let half = 0.5 * model.sampling_time;
             let qm = q + qd * half;
-            if jacobian {
-                self.checker.signed_distances_with_gradients(
-                    model,
-                    &mut self.data,
-                    &qm,
-                    &mut self.pairs,
-                    &mut self.gradients,
-                );
-                for (p, g) in self.pairs.iter().zip(&self.gradients) {
-                    let e: [(usize, f64); 2 * NQ] =
-                        std::array::from_fn(|j| if j < NQ { (j, -g[j]) } else { (j, -g[j - NQ] * half) });
-                    rows.push(ConstraintRow::new(margin - p.distance, &e));
-                }
-            } else {
-                self.checker.signed_distances_into(model, &mut self.data, &qm, &mut self.pairs);
-                for p in &self.pairs {
-                    rows.push(ConstraintRow::new(margin - p.distance, &[]));
-                }
-            }
+            let np = self.checker.num_pairs();
+            self.collision_rows(model, &qm, Some(half), jacobian, lambda.get(np..).unwrap_or(&[]), rows);
         }
         let l = &self.limits;
         let pm = self.settings.position_margin;
@@ -192,6 +166,46 @@ impl Constraints {
         }
     }
 
+    /// Collision rows at `q`; with `half = Some(Ts/2)`, `q` is the half-step configuration
+    /// `q + q̇ Ts/2` and the gradient gains the velocity entries `∂d/∂q · Ts/2`.
+    fn collision_rows(
+        &mut self,
+        model: &Model,
+        q: &JointVector,
+        half: Option<f64>,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut Vec<ConstraintRow>,
+    ) {
+        let margin = self.settings.collision_margin;
+        self.checker.update(model, &mut self.data, q);
+        for i in 0..self.checker.num_pairs() {
+            let (body, obstacle) = self.checker.pairs()[i];
+            let gap = self.checker.aabb_gap_at_update(body, obstacle);
+            if gap > margin && lambda.get(i).is_none_or(|&l| l == 0.0) {
+                rows.push(ConstraintRow::new(margin - gap, &[]));
+                continue;
+            }
+            let p = self.checker.pair_at_update(body, obstacle);
+            if !jacobian {
+                rows.push(ConstraintRow::new(margin - p.distance, &[]));
+                continue;
+            }
+            let g = self.checker.distance_gradient(model, &self.data, &p);
+            match half {
+                None => {
+                    let e: [Entry; NQ] = std::array::from_fn(|j| (j, -g[j]));
+                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                }
+                Some(h) => {
+                    let e: [Entry; 2 * NQ] =
+                        std::array::from_fn(|j| if j < NQ { (j, -g[j]) } else { (j, -g[j - NQ] * h) });
+                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                }
+            }
+        }
+    }
+
     /// Append the control rows at `u` to `rows`.
     pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
         let f = self.settings.limit_fraction;
@@ -209,7 +223,8 @@ impl Constraints {
     }
 
     /// All rows of stage `k` of a horizon `n`: state rows unless `k = 0`, control rows
-    /// unless `k = n` (`u` is ignored then). Clears `rows` first.
+    /// unless `k = n` (`u` is ignored then). `lambda`: the stage's multipliers (see
+    /// [`Self::state_rows`]; empty = all zero). Clears `rows` first.
     #[allow(clippy::too_many_arguments)]
     pub fn stage(
         &mut self,
@@ -219,11 +234,12 @@ impl Constraints {
         x: &State,
         u: &ActuatedVector,
         jacobian: bool,
+        lambda: &[f64],
         rows: &mut Vec<ConstraintRow>,
     ) {
         rows.clear();
         if k > 0 {
-            self.state_rows(model, x, jacobian, rows);
+            self.state_rows(model, x, jacobian, lambda, rows);
         }
         if k < n {
             self.control_rows(u, jacobian, rows);

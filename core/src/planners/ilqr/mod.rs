@@ -2,7 +2,7 @@
 //! (4.10) with (4.9), with the inequality constraints (4.11)–(4.14), run as MPC.
 //!
 //! * [`linearize`]: exact Jacobians `A = ∂x⁺/∂x`, `B = ∂x⁺/∂u` of [`crate::dynamics::step`]
-//!   by forward-mode dual numbers (19 scalar passes).
+//!   (one vector-dual pass for the state, the mass matrix for the controls).
 //! * [`constraints`]: collision, state and control limits as rows `c ≤ 0` with sparse
 //!   gradients.
 //! * [`al_ilqr`]: the solver (ALTRO-style dual/penalty updates).
@@ -18,8 +18,11 @@ pub use mpc::{GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from};
 pub use al_ilqr::{AlIlqr, CostWeights, IlqrSettings, SolveReport};
 pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};
 
-use crate::dynamics::{NX, State, step};
-use crate::model::{ActuatedVector, Data, Model, NA};
+use crate::dynamics::{
+    NX, State, crba, integrate, non_actuated_acceleration, non_actuated_after_fk, split_state,
+};
+use crate::kinematics::forward_kinematics;
+use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NA, NON_ACTUATED, NQ};
 use nalgebra::SMatrix;
 use num_dual::Dual64;
 
@@ -28,33 +31,92 @@ pub type StateMatrix = SMatrix<f64, NX, NX>;
 /// `∂x⁺/∂u`, 14 × 5.
 pub type ControlMatrix = SMatrix<f64, NX, NA>;
 
-/// One step of the dynamics and its exact Jacobians at `(x, u)`: `(x⁺, A, B)`.
+/// Reusable scratch of [`linearize`].
+#[derive(Debug)]
+pub struct LinearizeScratch {
+    dual: Data<Dual64>,
+    data: Data,
+}
+
+impl LinearizeScratch {
+    pub fn new(model: &Model) -> Self {
+        LinearizeScratch { dual: Data::new(model), data: Data::new(model) }
+    }
+}
+
+/// One step of the dynamics (4.10) and its exact Jacobians at `(x, u)`: `(x⁺, A, B)`.
 ///
-/// Forward-mode automatic differentiation: one `Dual64` pass of [`step`] per input
-/// direction (14 state + 5 control). `dual` is reused scratch for the passes.
+/// The step is `q⁺ = q + q̇ Ts + ½ q̈ Ts²`, `q̇⁺ = q̇ + q̈ Ts` with `q̈_a = u`, so only the two
+/// rows of `q̈_na` (4.9) need derivatives:
+/// * with respect to the state, by forward-mode dual numbers, one `Dual64` pass per
+///   direction: q2..q7 through kinematics and dynamics, q̇1..q̇7 through the dynamics on
+///   one set of placements. The dynamics do not depend on q1 because the slewing axis is
+///   vertical, parallel to gravity (the finite-difference test checks that column too).
+///   Scalar duals: a 13-wide `DualSVec64` pass measured twice as slow.
+/// * with respect to `u`, analytically: (4.9) is affine in `u`, `∂q̈_na/∂u = −D_na⁻¹ D_na,a`
+///   with the blocks of the mass matrix (CRBA).
 pub fn linearize(
     model: &Model,
-    dual: &mut Data<Dual64>,
+    scratch: &mut LinearizeScratch,
     x: &State,
     u: &ActuatedVector,
 ) -> (State, StateMatrix, ControlMatrix) {
-    let mut a = StateMatrix::zeros();
+    let (q, qd) = split_state(x);
+    let uv = u.map(Dual64::from);
+    // ∂q̈_na/∂x_j for j = 1..14 (column 0, q1, stays zero): positions through the whole
+    // chain, velocities on one set of placements (forward kinematics does not see q̇).
+    let mut dna = SMatrix::<f64, 2, NX>::zeros();
+    let constant = |v: &JointVector| v.map(Dual64::from);
+    let seeded = |v: &JointVector, j: usize| {
+        let mut d = constant(v);
+        d[j].eps = 1.0;
+        d
+    };
+    let qdv = constant(&qd);
+    for j in 1..NQ {
+        let out = non_actuated_acceleration(model, &mut scratch.dual, &seeded(&q, j), &qdv, &uv);
+        dna[(0, j)] = out[0].eps;
+        dna[(1, j)] = out[1].eps;
+    }
+    forward_kinematics(model, &mut scratch.dual, &constant(&q));
+    let mut na = [0.0; 2];
+    for j in 0..NQ {
+        let out = non_actuated_after_fk(model, &mut scratch.dual, &seeded(&qd, j), &uv);
+        dna[(0, NQ + j)] = out[0].eps;
+        dna[(1, NQ + j)] = out[1].eps;
+        na = [out[0].re, out[1].re];
+    }
+    let m = crba(model, &mut scratch.data, &q);
+
+    let ts = model.sampling_time;
+    let half = 0.5 * ts * ts;
+    let mut a = StateMatrix::identity();
+    for i in 0..NQ {
+        a[(i, NQ + i)] = ts;
+    }
     let mut b = ControlMatrix::zeros();
-    let mut next = State::zeros();
-    for dir in 0..NX + NA {
-        let xd = State::from_fn(|i, _| Dual64::new(x[i], if i == dir { 1.0 } else { 0.0 }));
-        let ud = ActuatedVector::from_fn(|i, _| Dual64::new(u[i], if NX + i == dir { 1.0 } else { 0.0 }));
-        let out = step(model, dual, &xd, &ud);
-        for r in 0..NX {
-            if dir < NX {
-                a[(r, dir)] = out[r].eps;
-            } else {
-                b[(r, dir - NX)] = out[r].eps;
-            }
+    let mut qdd = JointVector::zeros();
+    for (k, &i) in ACTUATED.iter().enumerate() {
+        qdd[i] = u[k];
+        b[(i, k)] = half;
+        b[(NQ + i, k)] = ts;
+    }
+    // D_na⁻¹ (2×2, positive definite principal block) times D_na,a.
+    let [i5, i6] = NON_ACTUATED;
+    let d_na = nalgebra::Matrix2::new(m[(i5, i5)], m[(i5, i6)], m[(i6, i5)], m[(i6, i6)]);
+    let d_na_a = SMatrix::<f64, 2, NA>::from_fn(|r, k| m[(NON_ACTUATED[r], ACTUATED[k])]);
+    let d_na_inv = d_na.try_inverse().expect("D_na is positive definite");
+    let du = -(d_na_inv * d_na_a);
+    for (r, &i) in NON_ACTUATED.iter().enumerate() {
+        qdd[i] = na[r];
+        for j in 1..NX {
+            a[(i, j)] += half * dna[(r, j)];
+            a[(NQ + i, j)] += ts * dna[(r, j)];
         }
-        if dir == 0 {
-            next = out.map(|v| v.re);
+        for k in 0..NA {
+            b[(i, k)] = half * du[(r, k)];
+            b[(NQ + i, k)] = ts * du[(r, k)];
         }
     }
-    (next, a, b)
+    (integrate(model, &q, &qd, &qdd), a, b)
 }

@@ -7,7 +7,8 @@
 //! re-solve runs only [`MpcSettings::resolve_iterations`] iLQR iterations followed by one
 //! dual update if constraints are violated. Because the plant is the model itself, the
 //! shifted solution is exactly consistent with the new state, so only the last stage has
-//! to be linearised anew before a re-solve.
+//! to be linearised anew before a re-solve, and once a feasible plan's prediction reaches
+//! the goal tolerance the re-solves stop ([`MpcSettings::stop_resolving_at_goal`]).
 
 use super::al_ilqr::{AlIlqr, IlqrSettings, SolveReport};
 use super::guess::lift_swing_guess;
@@ -33,7 +34,7 @@ pub struct GoalTolerance {
 
 impl Default for GoalTolerance {
     fn default() -> Self {
-        GoalTolerance { position: 0.01, velocity: 0.01, energy: 1e-3, gripper: 0.05 }
+        GoalTolerance { position: 0.01, velocity: 0.01, energy: 1e-3, gripper: 0.03 }
     }
 }
 
@@ -55,6 +56,12 @@ pub struct MpcSettings {
     /// If the first solve ends farther than this from the goal (max joint error at x_N),
     /// it is retried from the other initial guess.
     pub retry_terminal_error: f64,
+    /// Stop re-solving once the current plan is feasible (constraints within tolerance,
+    /// controls inside the limits) and its prediction reaches the goal tolerance within
+    /// the horizon: the simulated plant is the model, so the remaining steps follow the
+    /// prediction exactly and further re-solves could only polish a plan that already
+    /// does the job.
+    pub stop_resolving_at_goal: bool,
 }
 
 impl Default for MpcSettings {
@@ -67,6 +74,7 @@ impl Default for MpcSettings {
             resolve_every: 1,
             resolve_dual_update: false,
             retry_terminal_error: 0.05,
+            stop_resolving_at_goal: true,
         }
     }
 }
@@ -172,9 +180,21 @@ pub fn plan_mpc_from(
     let reached = |m: (f64, f64, f64, f64)| {
         m.0 <= tol.position && m.1 <= tol.velocity && m.2 <= tol.energy && m.3 <= tol.gripper
     };
+    // Does the current plan reach the goal, feasibly and without clamped controls?
+    let plan_reaches_goal = |solver: &AlIlqr, data: &mut Data| {
+        settings.stop_resolving_at_goal
+            && solver.max_violation() <= settings.ilqr.constraint_tolerance
+            && solver.xs.iter().enumerate().any(|(k, xk)| {
+                reached(measure(data, xk))
+                    && solver.us[..k.min(n)]
+                        .iter()
+                        .all(|u| (0..NA).all(|i| u[i].abs() <= model.limits.acceleration[i]))
+            })
+    };
+    let mut plan_done = plan_reaches_goal(&solver, &mut data);
     let mut steps = 0;
     while !reached(m) && steps < settings.step_cap {
-        if steps > 0 && steps % settings.resolve_every.max(1) == 0 {
+        if steps > 0 && !plan_done && steps % settings.resolve_every.max(1) == 0 {
             let r = solver.solve_with(settings.resolve_iterations, 1);
             iterations += r.iterations;
             if r.max_violation > settings.ilqr.constraint_tolerance {
@@ -186,6 +206,7 @@ pub fn plan_mpc_from(
                     1.0
                 });
             }
+            plan_done = plan_reaches_goal(&solver, &mut data);
         }
         let mut u = solver.us[0];
         for i in 0..NA {
