@@ -16,7 +16,7 @@ fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, us
     let space = mirror::space();
     let opts = CmaesOptions {
         popsize: Some(50),
-        sigma0: 0.5,
+        sigma0: std::env::var("MIRROR_SIGMA").ok().and_then(|v| v.parse().ok()).unwrap_or(0.5),
         max_iterations: iterations,
         tol_fun: 1e-6,
         tol_x: 1e-11,
@@ -68,6 +68,13 @@ fn main() {
     ts.sort_by(f64::total_cmp);
     cpus.sort_by(f64::total_cmp);
     println!("median T {:.4} s, median wall (single thread) {:.1} ms", ts[2], cpus[2] * 1e3);
+    if args.iter().any(|a| a == "profile") {
+        println!("convergence profile: final T after a cap of G generations (no early stop)");
+        for gens in [100, 200, 300, 400, 500, 600, 800] {
+            let t: Vec<String> = (1..=5).map(|seed| format!("{:.4}", mirror(seed, gens, None).0)).collect();
+            println!("G {gens:>4}: {}", t.join(" "));
+        }
+    }
     if args.iter().any(|a| a == "crane") {
         crane();
     }

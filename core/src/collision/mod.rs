@@ -280,6 +280,33 @@ impl CollisionChecker {
         true
     }
 
+    /// The smallest signed distance (m, negative = penetration depth) over the pairs closer
+    /// than `threshold` (m) at `q`, or `None` when every pair is at least `threshold`
+    /// apart. Pairs whose bounding boxes are `threshold` apart are skipped without a
+    /// distance query, so this costs little more than [`Self::collision_free`] for small
+    /// thresholds. Runs forward kinematics into `data`.
+    pub fn clearance_below(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &JointVector,
+        threshold: f64,
+    ) -> Option<f64> {
+        self.update(model, data, q);
+        let mut min: Option<f64> = None;
+        for i in 0..self.pairs.len() {
+            let (b, o) = self.pairs[i];
+            if self.aabb_gap_at_update(b, o) >= threshold {
+                continue;
+            }
+            let d = self.pair_at_update(b, o).distance;
+            if d < threshold && min.is_none_or(|m| d < m) {
+                min = Some(d);
+            }
+        }
+        min
+    }
+
     /// Signed distances of all checked pairs, in [`Self::pairs`] order. Runs forward
     /// kinematics into `data`, which then suits [`Self::distance_gradient`].
     pub fn signed_distances(&mut self, model: &Model, data: &mut Data, q: &JointVector) -> Vec<PairDistance> {

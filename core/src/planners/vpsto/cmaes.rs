@@ -19,6 +19,7 @@ use crate::planners::StopReason;
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVectorView};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 /// Options; `None` sizes take the tutorial defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -108,7 +109,6 @@ pub struct Cmaes {
     x_best: Vec<f64>,
     f_best: f64,
     options: CmaesOptions,
-    spare_normal: Option<f64>,
 }
 
 /// In-place lower Cholesky factor of the row-major SPD matrix `c` into `a`; false if not
@@ -206,7 +206,6 @@ impl Cmaes {
             x_best: x0.to_vec(),
             f_best: f64::INFINITY,
             options,
-            spare_normal: None,
         }
     }
 
@@ -234,21 +233,10 @@ impl Cmaes {
         (&self.x_best, self.f_best)
     }
 
+    /// A standard normal deviate (ziggurat method of `rand_distr`: mostly one table
+    /// lookup, no logarithm).
     fn normal(&mut self) -> f64 {
-        if let Some(v) = self.spare_normal.take() {
-            return v;
-        }
-        // Marsaglia's polar method: no trigonometry, one logarithm per pair.
-        loop {
-            let u: f64 = 2.0 * self.rng.random::<f64>() - 1.0;
-            let v: f64 = 2.0 * self.rng.random::<f64>() - 1.0;
-            let s = u * u + v * v;
-            if s > 0.0 && s < 1.0 {
-                let f = (-2.0 * s.ln() / s).sqrt();
-                self.spare_normal = Some(v * f);
-                return u * f;
-            }
-        }
+        self.rng.sample(StandardNormal)
     }
 
     /// Sample a new population: λ candidates, row `i` = `&x[i*n..(i+1)*n]`.

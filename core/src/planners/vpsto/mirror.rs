@@ -14,9 +14,8 @@ pub fn space() -> ViaPointSpace {
 /// The reference's cost of candidate `c`: `T + 1000·(points inside the box)/K +
 /// 1000·(limit violations)/(D·K)`.
 pub fn cost(space: &ViaPointSpace, ro: &Rollouts, c: usize) -> f64 {
-    let t = ro.duration(c, &space.v_max, &space.a_max);
+    let (t, viol) = ro.duration_and_violations(c, &space.v_max, &space.a_max);
     let k_pts = ro.pos.nrows();
     let inside = (0..k_pts).filter(|&k| (0..5).all(|j| (ro.position(c, k, j) - 0.5).abs() < 0.25)).count();
-    let viol = ro.violations(c, t, &space.v_max, &space.a_max);
     t + 1000.0 * inside as f64 / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
 }

@@ -79,31 +79,60 @@ impl Rollouts {
 
     /// Closed-form minimal duration of candidate `cand` (see [`crate::trajectory::min_duration`]).
     pub fn duration(&self, cand: usize, v_max: &[f64], a_max: &[f64]) -> f64 {
+        self.duration_and_violations(cand, v_max, a_max).0
+    }
+
+    /// [`Self::duration`] `T` and the number of limit violations at that `T` (|q̇| > v_max or
+    /// |q̈| > a_max beyond rounding, over points and joints; by construction of `T` zero up
+    /// to rounding — the reference's cost still counts them). One pass over the rollout:
+    /// the joints' largest |q'| and |q''| give `T`, and only a joint whose largest value
+    /// exceeds the limit at `T` is scanned again.
+    pub fn duration_and_violations(&self, cand: usize, v_max: &[f64], a_max: &[f64]) -> (f64, usize) {
+        const MAX_DOF: usize = 16;
+        assert!(self.dof <= MAX_DOF, "at most {MAX_DOF} joints");
+        let (mut vm, mut am) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
         let (mut tv, mut ta2): (f64, f64) = (0.0, 0.0);
         for j in 0..self.dof {
             let c = cand * self.dof + j;
-            tv = tv.max(abs_max(Self::column(&self.vel, c)) / v_max[j]);
-            ta2 = ta2.max(abs_max(Self::column(&self.acc, c)) / a_max[j]);
+            vm[j] = abs_max(Self::column(&self.vel, c));
+            am[j] = abs_max(Self::column(&self.acc, c));
+            tv = tv.max(vm[j] / v_max[j]);
+            ta2 = ta2.max(am[j] / a_max[j]);
         }
-        tv.max(ta2.sqrt())
+        let t = tv.max(ta2.sqrt());
+        (t, self.count_violations(cand, t, v_max, a_max, &vm, &am))
     }
 
     /// Number of limit violations of candidate `cand` with duration `t` at the K phases
-    /// (|q̇| > v_max or |q̈| > a_max beyond rounding), over points and joints. Joints whose
-    /// largest value is within the limit are skipped without counting (with `t` from
-    /// [`Self::duration`] that is all of them).
+    /// (|q̇| > v_max or |q̈| > a_max beyond rounding), over points and joints.
     pub fn violations(&self, cand: usize, t: f64, v_max: &[f64], a_max: &[f64]) -> usize {
+        let col_max = |m: &DMatrix<f64>| -> Vec<f64> {
+            (0..self.dof).map(|j| abs_max(Self::column(m, cand * self.dof + j))).collect()
+        };
+        self.count_violations(cand, t, v_max, a_max, &col_max(&self.vel), &col_max(&self.acc))
+    }
+
+    /// The violation count given each joint's largest |q'| (`vm`) and |q''| (`am`): only a
+    /// joint whose largest value exceeds its limit at `t` is scanned.
+    fn count_violations(
+        &self,
+        cand: usize,
+        t: f64,
+        v_max: &[f64],
+        a_max: &[f64],
+        vm: &[f64],
+        am: &[f64],
+    ) -> usize {
         let mut n = 0;
         let tol = 1.0 + 1e-9;
         for j in 0..self.dof {
             let c = cand * self.dof + j;
             let (vl, al) = (v_max[j] * t * tol, a_max[j] * t * t * tol);
-            let (v, a) = (Self::column(&self.vel, c), Self::column(&self.acc, c));
-            if abs_max(v) > vl {
-                n += v.iter().filter(|x| x.abs() > vl).count();
+            if vm[j] > vl {
+                n += Self::column(&self.vel, c).iter().filter(|x| x.abs() > vl).count();
             }
-            if abs_max(a) > al {
-                n += a.iter().filter(|x| x.abs() > al).count();
+            if am[j] > al {
+                n += Self::column(&self.acc, c).iter().filter(|x| x.abs() > al).count();
             }
         }
         n
@@ -224,12 +253,29 @@ impl ViaPointSpace {
 
     /// Roll out a population (λ × dim, row per candidate) at the K phases.
     pub fn rollout(&self, pop: &[f64]) -> Rollouts {
+        let mut ro = Rollouts {
+            dof: self.dof,
+            pos: DMatrix::zeros(0, 0),
+            vel: DMatrix::zeros(0, 0),
+            acc: DMatrix::zeros(0, 0),
+        };
+        self.rollout_into(pop, &mut ro);
+        ro
+    }
+
+    /// [`Self::rollout`] into reused matrices (no allocation once they have the size):
+    /// the optimiser calls this every generation.
+    pub fn rollout_into(&self, pop: &[f64], ro: &mut Rollouts) {
         let nv = self.n_knots - 2;
         let cols = pop.len() / nv;
         let x = DMatrixView::from_slice(pop, nv, cols);
         let k = self.basis.len();
-        let roll = |q: usize| {
-            let mut m = &self.w[q] * x;
+        ro.dof = self.dof;
+        for (q, m) in [&mut ro.pos, &mut ro.vel, &mut ro.acc].into_iter().enumerate() {
+            if m.shape() != (k, cols) {
+                *m = DMatrix::zeros(k, cols);
+            }
+            m.gemm(1.0, &self.w[q], &x, 0.0);
             let c = self.c[q].as_slice();
             for (col, out) in m.as_mut_slice().chunks_exact_mut(k).enumerate() {
                 let j = col % self.dof;
@@ -237,10 +283,7 @@ impl ViaPointSpace {
                     *o += v;
                 }
             }
-            m
-        };
-        let (pos, vel, acc) = (roll(0), roll(1), roll(2));
-        Rollouts { dof: self.dof, pos, vel, acc }
+        }
     }
 }
 
@@ -269,37 +312,50 @@ where
     F: Fn(&Rollouts, usize) -> f64 + Sync,
 {
     let es = Cmaes::new(x0, options);
-    let r = es.minimize(|pop, out| {
-        let ro = space.rollout(pop);
-        eval_all(&ro, out, parallel, &cost);
-    });
-    OptimizeResult {
-        x: r.x_best,
-        cost: r.f_best,
-        iterations: r.iterations,
-        evaluations: r.evaluations,
-        stop: r.stop,
-    }
+    let mut ro = space.rollout(&[]);
+    let r = es.minimize(|pop, out| eval_population(space, pop, out, parallel, &mut ro, &cost));
+    // The final mean is usually closer to the optimum than the best sample (pycma's
+    // `xfavorite`): one more evaluation, and the better of the two is returned.
+    space.rollout_into(&r.mean, &mut ro);
+    let mean_cost = cost(&ro, 0);
+    let (x, f) = if mean_cost < r.f_best { (r.mean, mean_cost) } else { (r.x_best, r.f_best) };
+    OptimizeResult { x, cost: f, iterations: r.iterations, evaluations: r.evaluations, stop: r.stop }
 }
 
-#[cfg(feature = "parallel")]
-fn eval_all<F: Fn(&Rollouts, usize) -> f64 + Sync>(ro: &Rollouts, out: &mut [f64], parallel: bool, cost: &F) {
-    if parallel {
-        use rayon::prelude::*;
-        out.par_iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
-    } else {
-        out.iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
-    }
-}
-
-#[cfg(not(feature = "parallel"))]
-fn eval_all<F: Fn(&Rollouts, usize) -> f64 + Sync>(
-    ro: &Rollouts,
+/// Cost of every candidate of a population (row per candidate) into `out`. The population
+/// is rolled out in chunks of a few candidates, each costed right after its rollout while
+/// it is still in cache (a whole population's rollouts are ~600 KB; a chunk's stay in
+/// L2). `ro` is the sequential path's buffer; with `parallel` rayon workers take small
+/// chunks with buffers of their own.
+fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
+    space: &ViaPointSpace,
+    pop: &[f64],
     out: &mut [f64],
-    _parallel: bool,
+    parallel: bool,
+    ro: &mut Rollouts,
     cost: &F,
 ) {
-    out.iter_mut().enumerate().for_each(|(k, v)| *v = cost(ro, k));
+    let dim = space.dim();
+    let chunk = |ro: &mut Rollouts, first: usize, out: &mut [f64]| {
+        space.rollout_into(&pop[first * dim..(first + out.len()) * dim], ro);
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = cost(ro, i);
+        }
+    };
+    #[cfg(feature = "parallel")]
+    if parallel {
+        use rayon::prelude::*;
+        const PAR_CHUNK: usize = 2;
+        out.par_chunks_mut(PAR_CHUNK)
+            .enumerate()
+            .for_each_init(|| space.rollout(&[]), |ro, (c, o)| chunk(ro, c * PAR_CHUNK, o));
+        return;
+    }
+    let _ = parallel;
+    const CHUNK: usize = 10;
+    for (c, o) in out.chunks_mut(CHUNK).enumerate() {
+        chunk(ro, c * CHUNK, o);
+    }
 }
 
 /// Settings of the crane planner (defaults: thesis Table 4.2).
@@ -321,9 +377,17 @@ pub struct VpstoSettings {
     pub tol_cost: f64,
     /// Initial CMA-ES step size in whitened coordinates.
     pub sigma0: f64,
-    /// Penalty per colliding evaluation point (plus `depth_penalty` per metre of depth).
+    /// Penalty per evaluation point closer than `clearance` to an obstacle (plus
+    /// `depth_penalty` per metre of `clearance − distance`, so that the search has a slope).
     pub collision_penalty: f64,
     pub depth_penalty: f64,
+    /// Clearance the cost asks for at the evaluation points, m. The dense validation
+    /// still counts only true contact; the margin keeps plans from grazing obstacles
+    /// between the evaluation points.
+    pub clearance: f64,
+    /// Further searches from other seeds when the dense validation finds a collision;
+    /// the first collision-free plan (else the shortest) is returned.
+    pub restarts: usize,
     /// Penalty per unit of normalised position-limit violation, summed over points.
     pub limit_penalty: f64,
     /// Refinement rounds against collisions between the evaluation points, and the
@@ -350,6 +414,8 @@ impl Default for VpstoSettings {
             sigma0: 0.5,
             collision_penalty: 100.0,
             depth_penalty: 1000.0,
+            clearance: 0.01,
+            restarts: 2,
             limit_penalty: 100.0,
             refine_rounds: 4,
             refine_iterations: 25,
@@ -372,7 +438,7 @@ pub struct VpstoResult {
     pub cost: f64,
     pub iterations: usize,
     pub stop: StopReason,
-    /// Wall-clock compute time, s (excluding the dense validation).
+    /// Wall-clock compute time, s (searches and the dense validations that decide restarts).
     pub compute_time_s: f64,
     pub validation: Validation,
 }
@@ -401,9 +467,8 @@ fn crane_cost(
             let over = (lo[i] - q[i]).max(q[i] - hi[i]).max(0.0) / (hi[i] - lo[i]);
             penalty += settings.limit_penalty * over;
         }
-        if !checker.collision_free(model, data, &q) {
-            let (depth, _) = checker.penetration_depth(model, data, &q);
-            penalty += settings.collision_penalty + settings.depth_penalty * depth;
+        if let Some(d) = checker.clearance_below(model, data, &q, settings.clearance) {
+            penalty += settings.collision_penalty + settings.depth_penalty * (settings.clearance - d);
         }
     }
     t + penalty / k_pts as f64 * 10.0
@@ -433,25 +498,77 @@ pub fn plan(
         settings.eval_points,
     );
     let x0 = initial_guess(model, checker, &space, settings, &hanging);
-    let (mut xb, mut fb, mut iterations, stop) = search(
-        model,
-        checker,
-        &space,
-        &x0,
-        settings,
-        &hanging,
-        settings.sigma0,
-        settings.max_iterations,
-        settings.seed,
-    );
-    // Refinement: collisions that slip between the K phases are found by a dense check
-    // (1000 phases, exact collision query) and their phases (with neighbours) join the
-    // evaluation set; a short search continues from the best candidate. Same whitening.
+    let mut best: Option<(Attempt, Trajectory, Validation)> = None;
+    let mut iterations = 0;
+    let mut attempts = 0;
+    for attempt in 0..=settings.restarts {
+        attempts += 1;
+        let seed = settings.seed.wrapping_add(1_000_003 * attempt as u64);
+        let a = search_and_refine(model, checker, &space, &x0, start, goal, settings, &hanging, seed);
+        iterations += a.iterations;
+        let trajectory = crane_trajectory(&space.spline(&a.x), a.duration, settings.dt, &hanging);
+        let validation = validate(model, &mut checker.clone(), &trajectory, goal);
+        let better = match &best {
+            None => true,
+            Some((b, _, v)) => (validation.collision_free, -a.duration) > (v.collision_free, -b.duration),
+        };
+        let free = validation.collision_free;
+        if better {
+            best = Some((a, trajectory, validation));
+        }
+        if free {
+            break;
+        }
+    }
+    let (a, trajectory, validation) = best.expect("at least one attempt");
+    let mut stop = a.stop;
+    if attempts > 1 {
+        stop.detail = format!("{}; {attempts} searches (restarts after a collision)", stop.detail);
+    }
+    let compute_time_s = t0.elapsed().as_secs_f64();
+    VpstoResult {
+        via_points: space.via_points(&a.x).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
+        trajectory,
+        duration: a.duration,
+        cost: a.cost,
+        iterations,
+        stop,
+        compute_time_s,
+        validation,
+    }
+}
+
+/// One search with its refinement rounds.
+struct Attempt {
+    x: Vec<f64>,
+    cost: f64,
+    duration: f64,
+    iterations: usize,
+    stop: StopReason,
+}
+
+/// CMA-ES from `x0`, then refinement: collisions that slip between the K phases are found
+/// by a dense check (1000 phases, exact collision query) and their phases (with
+/// neighbours) join the evaluation set; a short search continues from the best candidate.
+/// Same whitening throughout.
+#[allow(clippy::too_many_arguments)]
+fn search_and_refine(
+    model: &Model,
+    checker: &CollisionChecker,
+    space: &ViaPointSpace,
+    x0: &[f64],
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    seed: u64,
+) -> Attempt {
+    let (mut xb, mut fb, mut iterations, mut stop) =
+        search(model, checker, space, x0, settings, hanging, settings.sigma0, settings.max_iterations, seed);
     let mut phases = space.basis.phases.clone();
-    let mut stop = stop;
     for round in 0..settings.refine_rounds {
         let spline = space.spline(&xb);
-        let extra = colliding_phases(model, checker, &spline, &hanging, 1000);
+        let extra = colliding_phases(model, checker, &spline, hanging, 1000);
         if extra.is_empty() {
             break;
         }
@@ -461,8 +578,8 @@ pub fn plan(
         let refined = ViaPointSpace::with_phases(
             start.as_slice(),
             goal.as_slice(),
-            &v_max,
-            &a_max,
+            &space.v_max,
+            &space.a_max,
             settings.n_knots,
             &phases,
             settings.eval_points,
@@ -473,42 +590,22 @@ pub fn plan(
             &refined,
             &xb,
             settings,
-            &hanging,
+            hanging,
             settings.sigma0 * 0.2,
             settings.refine_iterations,
-            settings.seed + 1 + round as u64,
+            seed + 1 + round as u64,
         );
         xb = x;
         fb = f;
         iterations += it;
-        stop = StopReason {
-            key: stop.key,
-            detail: format!(
-                "{}; refined {} time(s) against collisions between evaluation points",
-                stop.detail,
-                round + 1
-            ),
-        };
+        stop.detail = format!(
+            "{}; refined {} time(s) against collisions between evaluation points",
+            stop.detail.split("; refined").next().unwrap_or(""),
+            round + 1
+        );
     }
-    let spline = space.spline(&xb);
-    let t = {
-        let one = space.rollout(&xb);
-        one.duration(0, &v_max, &a_max)
-    };
-    let trajectory = crane_trajectory(&spline, t, settings.dt, &hanging);
-    let compute_time_s = t0.elapsed().as_secs_f64();
-    let mut vc = checker.clone();
-    let validation = validate(model, &mut vc, &trajectory, goal);
-    VpstoResult {
-        via_points: space.via_points(&xb).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
-        trajectory,
-        duration: t,
-        cost: fb,
-        iterations,
-        stop,
-        compute_time_s,
-        validation,
-    }
+    let duration = space.rollout(&xb).duration(0, &space.v_max, &space.a_max);
+    Attempt { x: xb, cost: fb, duration, iterations, stop }
 }
 
 /// Phases (of `n` uniform ones, with both neighbours) where the spline's configuration,
@@ -569,6 +666,7 @@ fn search(
         c
     };
     let mut es = Cmaes::new(x0, options);
+    let mut ro = space.rollout(&[]);
     let mut values = vec![0.0; settings.population];
     let mut best_hist: Vec<f64> = Vec::new();
     let stop = loop {
@@ -576,8 +674,7 @@ fn search(
             break s;
         }
         let pop = es.ask().to_vec();
-        let ro = space.rollout(&pop);
-        eval_all(&ro, &mut values, settings.parallel, &cost);
+        eval_population(space, &pop, &mut values, settings.parallel, &mut ro, &cost);
         es.tell(&values);
         let (_, fb) = es.best();
         best_hist.push(fb);
