@@ -7,7 +7,9 @@
 
 pub mod collision;
 pub mod dynamics;
+pub mod io;
 pub mod kinematics;
+pub mod learning;
 pub mod model;
 pub mod planners;
 pub mod scene;
@@ -15,3 +17,7 @@ pub mod spatial;
 pub mod trajectory;
 
 pub use model::{Data, Model};
+
+/// Code version recorded in data sets and models: the crate version plus the git
+/// revision when built from a checkout (`build.rs`).
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+", env!("CRANEPLAN_GIT_REV"));

@@ -7,6 +7,8 @@ use craneplan::trajectory::{
     min_duration,
 };
 use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn example() -> Spline {
     let start = [0.0, 1.0, -0.5];
@@ -157,4 +159,26 @@ fn crane_sampling_hangs_the_grapple() {
     let last = traj.q.last().unwrap();
     assert_relative_eq!(last[0], 1.0, epsilon = 1e-12);
     assert_relative_eq!(last[6], 0.8, epsilon = 1e-12);
+}
+
+#[test]
+fn exact_min_duration_is_analytic_and_bounds_every_sampling() {
+    // Smoothstep with an even K: the velocity peak at s = 1/2 falls between samples, so
+    // the sampled T is too short and the exact one is 1.5 d / v.
+    let sp = Spline::new(DMatrix::from_row_slice(2, 1, &[0.0, 2.0]));
+    assert_relative_eq!(sp.exact_min_duration(&[1.0], &[100.0]), 3.0, epsilon = 1e-12);
+    assert_relative_eq!(sp.exact_min_duration(&[100.0], &[3.0]), 2.0, epsilon = 1e-12);
+    assert!(sp.min_duration(&SplineBasis::uniform(2, 100), &[1.0], &[100.0]) < 3.0);
+    // Random splines: the exact T is at least the T of a dense sampling (10 001 phases)
+    // and within the sampling's resolution of it.
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for _ in 0..20 {
+        let knots = DMatrix::from_fn(10, 3, |i, _| if i == 0 || i == 9 { 0.0 } else { rng.random_range(-1.0..1.0) });
+        let sp = Spline::new(knots);
+        let (v, a) = ([1.0, 0.8, 1.2], [4.0, 6.0, 3.0]);
+        let exact = sp.exact_min_duration(&v, &a);
+        let dense = sp.min_duration(&SplineBasis::uniform(10, 10_001), &v, &a);
+        assert!(exact >= dense - 1e-12, "exact {exact} < dense {dense}");
+        assert!(exact <= dense * (1.0 + 1e-4), "exact {exact} ≫ dense {dense}");
+    }
 }

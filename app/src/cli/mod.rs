@@ -3,6 +3,7 @@
 
 mod args;
 mod dynamics;
+mod generate;
 mod kinematics;
 mod output;
 mod plan;
@@ -70,6 +71,8 @@ enum Command {
     /// Plan a motion with an expert planner (VP-STO or iLQR-MPC), validate it densely and
     /// write the trajectory JSON.
     Plan(plan::PlanArgs),
+    /// Generate a data set of expert trajectories (sharded, resumable, parallel).
+    Generate(generate::GenerateArgs),
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -107,6 +110,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Dynamics { q, qd, u } => dynamics::dynamics(&ctx, &q, qd.as_deref(), u.as_deref()),
         Command::Check { scenario, q, qa } => scenario::check(&ctx, &scenario, q.as_deref(), qa.as_deref()),
         Command::Plan(args) => plan::plan(&ctx, &args),
+        Command::Generate(args) => generate::generate_cmd(&ctx, &args),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }

@@ -201,6 +201,37 @@ impl Spline {
     }
 }
 
+impl Spline {
+    /// Shortest duration keeping `|q̇| ≤ v_max` and `|q̈| ≤ a_max` at **every** phase, not
+    /// only at sampled ones. Per segment the phase acceleration is linear and the phase
+    /// velocity quadratic, so their extremes lie at the knots or where the acceleration
+    /// crosses zero; evaluating those points is exact. At least the value at any set of
+    /// phases ([`Self::min_duration`]).
+    pub fn exact_min_duration(&self, v_max: &[f64], a_max: &[f64]) -> f64 {
+        let n = self.knots.nrows();
+        let (mut t_v, mut t_a2): (f64, f64) = (0.0, 0.0);
+        for j in 0..self.dof() {
+            let p: Vec<f64> = self.knots.column(j).iter().copied().collect();
+            let v: Vec<f64> = self.knot_vel.column(j).iter().copied().collect();
+            let at = |s: f64| eval_scalar(&p, &v, s);
+            for i in 0..n - 1 {
+                let (s0, s1) = (i as f64 / (n - 1) as f64, (i + 1) as f64 / (n - 1) as f64);
+                let (_, v0, a0) = at(s0);
+                // The right end through the segment's own polynomial (s1 belongs to it).
+                let (_, v1, a1) = at(s1 - 1e-15 * s1.max(1.0));
+                let mut vm = v0.abs().max(v1.abs());
+                if a0 * a1 < 0.0 {
+                    let s = s0 + (s1 - s0) * a0 / (a0 - a1);
+                    vm = vm.max(at(s).1.abs());
+                }
+                t_v = t_v.max(vm / v_max[j]);
+                t_a2 = t_a2.max(a0.abs().max(a1.abs()) / a_max[j]);
+            }
+        }
+        t_v.max(t_a2.sqrt())
+    }
+}
+
 /// Closed-form minimal duration from phase velocities `dq` and phase accelerations `ddq`
 /// (K × D each, any K points): `max over points and joints of max(|q'|/v_max,
 /// sqrt(|q''|/a_max))`. Zero for a motion that does not move.

@@ -604,7 +604,9 @@ fn search_and_refine(
             round + 1
         );
     }
-    let duration = space.rollout(&xb).duration(0, &space.v_max, &space.a_max);
+    // The search keeps the limits at the K phases (as the thesis and the reference); the
+    // returned time scaling keeps them everywhere.
+    let duration = space.spline(&xb).exact_min_duration(&space.v_max, &space.a_max);
     Attempt { x: xb, cost: fb, duration, iterations, stop }
 }
 

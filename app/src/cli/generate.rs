@@ -1,0 +1,96 @@
+//! `craneplan generate`: expert trajectories for sampled goals, as a sharded, resumable
+//! `safetensors` data set (layout in `craneplan::learning::dataset`; batch recipes in
+//! docs/DATA_GENERATION.md).
+
+use super::{Globals, print_json};
+use anyhow::{Context, Result, bail};
+use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+use craneplan::learning::generate::{ExpertSettings, Progress, ShardAssignment, generate};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct GenerateArgs {
+    /// Obstacle family: none, wall (the six training heights in turn), trees (random layouts).
+    #[arg(long)]
+    scenario: String,
+    /// Expert: vpsto (data for the via-point net) or ilqr (data for the control net).
+    #[arg(long)]
+    expert: String,
+    /// Problems (expert runs); failed runs are counted and left out.
+    #[arg(long)]
+    count: usize,
+    /// Data-set seed: goals, tree layouts and the expert's randomness follow from it.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory (created; a restart into it resumes).
+    #[arg(long)]
+    out: PathBuf,
+    /// Problems per shard (the unit of resumption).
+    #[arg(long, default_value_t = 250)]
+    shard_size: usize,
+    /// Trees: goals per tree layout.
+    #[arg(long, default_value_t = 1000)]
+    per_layout: usize,
+    /// Generate only shards i with i mod N = I (I/N), for job arrays.
+    #[arg(long, default_value = "0/1")]
+    shard: String,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
+    let scenario = ScenarioKind::from_name(&args.scenario)
+        .with_context(|| format!("--scenario must be none, wall or trees, got {:?}", args.scenario))?;
+    let expert = Expert::from_name(&args.expert)
+        .with_context(|| format!("--expert must be vpsto or ilqr, got {:?}", args.expert))?;
+    let assignment = ShardAssignment::parse(&args.shard).map_err(anyhow::Error::msg)?;
+    if args.count == 0 {
+        bail!("--count must be at least 1");
+    }
+    let mut spec = DatasetSpec::new(scenario, expert, args.count, args.seed);
+    spec.shard_size = args.shard_size;
+    spec.per_layout = args.per_layout;
+    if let Some(n) = args.threads {
+        // Only the first call configures the global pool; a CLI run makes exactly one.
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
+    }
+    // Drawn on stderr when it is a terminal (indicatif hides it otherwise), never with --json.
+    let bar = if ctx.json { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trajectories  {per_sec}  ETA {eta}  {msg}")
+            .expect("valid template"),
+    );
+    let on_progress = |p: Progress| match p {
+        Progress::Start { todo, already_done } => {
+            bar.set_length(todo as u64);
+            if already_done > 0 {
+                bar.println(format!("resuming: {already_done} problems already in complete shards"));
+            }
+        }
+        Progress::Problem => bar.inc(1),
+        Progress::Shard { index } => bar.set_message(format!("shard {index} written")),
+    };
+    let report = generate(&ctx.model, &args.out, &spec, &ExpertSettings::default(), assignment, &on_progress)
+        .with_context(|| format!("generating into {}", args.out.display()))?;
+    bar.finish_and_clear();
+    if ctx.json {
+        return print_json(&serde_json::to_value(&report)?);
+    }
+    for r in &report.replaced {
+        eprintln!("warning: regenerated a shard that did not check out: {r}");
+    }
+    println!(
+        "{}: {} shard(s) generated, {} already complete; {} trajectories ok, {} failed (left out), {} rows, {:.1} s",
+        args.out.display(),
+        report.generated,
+        report.skipped,
+        report.succeeded,
+        report.failed,
+        report.rows,
+        report.seconds
+    );
+    Ok(ExitCode::SUCCESS)
+}

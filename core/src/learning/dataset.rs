@@ -1,0 +1,518 @@
+//! Data sets of expert trajectories: what a data set is ([`DatasetSpec`]), the problems it
+//! is made of (seeded, independent of how the work is split), and its storage as
+//! `safetensors` shards.
+//!
+//! A data set directory holds `spec.json` (the [`DatasetSpec`]), one file per complete
+//! shard `shard-00007.safetensors`, and `manifest.json` (rebuilt from the shards after
+//! every run). A shard is written under a temporary name (`.shard-00007.safetensors.tmp-…`)
+//! and renamed when complete, so a file with a final name is always whole; the shard
+//! files are the source of truth (each carries its spec, counts and code version in the
+//! safetensors metadata), the manifest is a summary of them.
+//!
+//! Tensors of a shard (row-major, little endian):
+//! * `inputs` f32 `[rows, in]`, `targets` f32 `[rows, out]` — the training pairs of the
+//!   expert's policy (VP-STO → via-point net, one row per trajectory and tree order;
+//!   iLQR → control net, one row per step and tree order);
+//! * `row_problem` i64 `[rows]` — the problem index of each row;
+//! * `problem` i64 `[n]`, `goal` f64 `[n, 5]`, `obstacles` f64 `[n, p]`, `duration` f64
+//!   `[n]` (s), `steps` i64 `[n]` (samples of the expert trajectory) — per successful
+//!   problem;
+//! * `failed` i64 `[f]` — problems whose expert run failed (left out of the rows).
+
+use super::features::{Policy, swapped_trees};
+use crate::io::write_atomic;
+use crate::model::{ActuatedVector, Model, NA};
+use crate::planners::goals::GoalSampler;
+use crate::scene::{Scenario, TREE_AREA_X, TREE_AREA_Y, TREE_COUNT, WALL_TRAINING_HEIGHTS};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::{Dtype, TensorView};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// Version tag of the data-set layout (spec, shards, manifest).
+pub const DATASET_FORMAT: &str = "craneplan.dataset/1";
+
+/// The expert that produces a data set's trajectories.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Expert {
+    Vpsto,
+    Ilqr,
+}
+
+impl Expert {
+    pub fn name(self) -> &'static str {
+        match self {
+            Expert::Vpsto => "vpsto",
+            Expert::Ilqr => "ilqr",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Expert> {
+        match name {
+            "vpsto" => Some(Expert::Vpsto),
+            "ilqr" => Some(Expert::Ilqr),
+            _ => None,
+        }
+    }
+
+    /// The learned policy that imitates this expert.
+    pub fn policy(self) -> Policy {
+        match self {
+            Expert::Vpsto => Policy::ViaPoint,
+            Expert::Ilqr => Policy::Control,
+        }
+    }
+}
+
+/// Obstacle family of a data set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScenarioKind {
+    /// Truck only.
+    None,
+    /// The wall at its six training heights, in turn.
+    Wall,
+    /// Random two-tree layouts, `per_layout` goals each.
+    Trees,
+}
+
+impl ScenarioKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ScenarioKind::None => "none",
+            ScenarioKind::Wall => "wall",
+            ScenarioKind::Trees => "trees",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<ScenarioKind> {
+        match name {
+            "none" => Some(ScenarioKind::None),
+            "wall" => Some(ScenarioKind::Wall),
+            "trees" => Some(ScenarioKind::Trees),
+            _ => None,
+        }
+    }
+
+    /// Number of obstacle parameters (network context).
+    pub fn obstacle_parameters(self) -> usize {
+        match self {
+            ScenarioKind::None => 0,
+            ScenarioKind::Wall => 1,
+            ScenarioKind::Trees => 2 * TREE_COUNT,
+        }
+    }
+}
+
+/// What a data set is. Problem `k` depends only on `(seed, k)` (and the layout of
+/// `k / per_layout` for trees), never on the sharding, so any split of the work gives
+/// the same data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSpec {
+    pub format: String,
+    pub scenario: ScenarioKind,
+    pub expert: Expert,
+    /// Problems (expert runs attempted); failures are counted and left out.
+    pub count: usize,
+    pub seed: u64,
+    /// Problems per shard (the unit of work and of resumption).
+    pub shard_size: usize,
+    /// Trees: goals per tree layout (thesis: 1000 for training, 150 for testing).
+    pub per_layout: usize,
+}
+
+/// Why a data set could not be generated, read or trusted.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {detail}")]
+    Invalid { path: PathBuf, detail: String },
+    #[error(
+        "{dir} already holds a different data set ({existing}); this run asks for {requested} — use another directory"
+    )]
+    SpecMismatch { dir: PathBuf, existing: String, requested: String },
+    #[error("invalid data-set request: {0}")]
+    Request(String),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
+    move |source| DatasetError::Io { path: path.to_path_buf(), source }
+}
+
+/// One problem of a data set: its scenario (obstacles) and goal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    pub index: usize,
+    pub scenario: Scenario,
+    pub goal: ActuatedVector,
+}
+
+/// SplitMix64 finaliser: well-mixed independent seeds from `(seed, stream, index)`.
+fn mix(seed: u64, stream: u64, index: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+const GOAL_STREAM: u64 = 1;
+const LAYOUT_STREAM: u64 = 2;
+const EXPERT_STREAM: u64 = 3;
+
+impl DatasetSpec {
+    pub fn new(scenario: ScenarioKind, expert: Expert, count: usize, seed: u64) -> Self {
+        DatasetSpec {
+            format: DATASET_FORMAT.into(),
+            scenario,
+            expert,
+            count,
+            seed,
+            shard_size: 250,
+            per_layout: 1000,
+        }
+    }
+
+    /// Reject requests that cannot make a data set.
+    pub fn check(&self) -> Result<(), DatasetError> {
+        if self.format != DATASET_FORMAT {
+            return Err(DatasetError::Request(format!(
+                "format {:?} is not {DATASET_FORMAT:?}",
+                self.format
+            )));
+        }
+        if self.count == 0 {
+            return Err(DatasetError::Request("count must be at least 1".into()));
+        }
+        if self.shard_size == 0 {
+            return Err(DatasetError::Request("shard size must be at least 1".into()));
+        }
+        if self.scenario == ScenarioKind::Trees && self.per_layout == 0 {
+            return Err(DatasetError::Request("goals per tree layout must be at least 1".into()));
+        }
+        Ok(())
+    }
+
+    pub fn num_shards(&self) -> usize {
+        self.count.div_ceil(self.shard_size)
+    }
+
+    /// Problem indices of shard `shard`.
+    pub fn shard_problems(&self, shard: usize) -> Range<usize> {
+        let start = shard * self.shard_size;
+        start..(start + self.shard_size).min(self.count)
+    }
+
+    /// The seed of the expert's own randomness for problem `k` (VP-STO's CMA-ES).
+    pub fn expert_seed(&self, k: usize) -> u64 {
+        mix(self.seed, EXPERT_STREAM, k as u64)
+    }
+
+    /// The scenario of problem `k` (wall height in turn over the six training heights;
+    /// tree layout `k / per_layout`).
+    pub fn scenario_of(&self, k: usize) -> Scenario {
+        match self.scenario {
+            ScenarioKind::None => Scenario::none(),
+            ScenarioKind::Wall => Scenario::wall(WALL_TRAINING_HEIGHTS[k % WALL_TRAINING_HEIGHTS.len()]),
+            ScenarioKind::Trees => Scenario::trees(tree_layout(mix(self.seed, LAYOUT_STREAM, (k / self.per_layout) as u64))),
+        }
+    }
+
+    /// Problem `k`: its scenario and a goal sampled uniformly (with rejection) from the
+    /// valid goals of that scene; `None` when no valid goal was found.
+    pub fn problem(&self, model: &Model, k: usize) -> Option<Problem> {
+        let scenario = self.scenario_of(k);
+        let mut sampler = GoalSampler::new(model, &scenario.scene(), mix(self.seed, GOAL_STREAM, k as u64));
+        let goal = sampler.sample().ok()?;
+        Some(Problem { index: k, scenario, goal })
+    }
+
+    /// One line naming what distinguishes data sets (for messages).
+    pub fn summary(&self) -> String {
+        format!(
+            "{} / {} / {} problems / seed {} / shard size {}{}",
+            self.scenario.name(),
+            self.expert.name(),
+            self.count,
+            self.seed,
+            self.shard_size,
+            if self.scenario == ScenarioKind::Trees { format!(" / {} per layout", self.per_layout) } else { String::new() }
+        )
+    }
+}
+
+/// A valid two-tree layout (uniform in the tree area, rejected while it overlaps the truck
+/// or the trees overlap each other), seeded.
+pub fn tree_layout(seed: u64) -> [[f64; 2]; TREE_COUNT] {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    loop {
+        let p: [[f64; 2]; TREE_COUNT] = std::array::from_fn(|_| {
+            [rng.random_range(TREE_AREA_X[0]..=TREE_AREA_X[1]), rng.random_range(TREE_AREA_Y[0]..=TREE_AREA_Y[1])]
+        });
+        if Scenario::trees(p).validate(&Model::default_crane()).is_ok() {
+            return p;
+        }
+    }
+}
+
+/// The rows and per-problem records of one shard.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShardData {
+    pub inputs: Vec<f32>,
+    pub targets: Vec<f32>,
+    pub input_dim: usize,
+    pub target_dim: usize,
+    pub row_problem: Vec<i64>,
+    pub problem: Vec<i64>,
+    pub goal: Vec<f64>,
+    pub obstacles: Vec<f64>,
+    pub obstacle_dim: usize,
+    pub duration: Vec<f64>,
+    pub steps: Vec<i64>,
+    pub failed: Vec<i64>,
+}
+
+/// One expert run's contribution to a shard.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Record {
+    /// Training rows (inputs, targets), and the expert trajectory's duration and samples.
+    Ok { rows: Vec<(Vec<f32>, Vec<f32>)>, goal: ActuatedVector, obstacles: Vec<f64>, duration: f64, steps: usize },
+    /// The expert failed (or no goal was found); the reason for the log.
+    Failed { reason: String },
+}
+
+impl ShardData {
+    pub fn new(policy: Policy, scenario: ScenarioKind) -> Self {
+        let p = scenario.obstacle_parameters();
+        ShardData { input_dim: policy.inputs(p), target_dim: policy.outputs(), obstacle_dim: p, ..Default::default() }
+    }
+
+    /// Append problem `k`'s record. For trees every row is added a second time with the
+    /// trees swapped (the obstacle parameters are the last 4 inputs).
+    pub fn push(&mut self, k: usize, record: &Record) {
+        match record {
+            Record::Failed { .. } => self.failed.push(k as i64),
+            Record::Ok { rows, goal, obstacles, duration, steps } => {
+                let orders: Vec<Vec<f64>> = if obstacles.len() == 2 * TREE_COUNT {
+                    vec![obstacles.clone(), swapped_trees(obstacles)]
+                } else {
+                    vec![obstacles.clone()]
+                };
+                for order in &orders {
+                    for (input, target) in rows {
+                        let base = input.len() - obstacles.len();
+                        self.inputs.extend_from_slice(&input[..base]);
+                        self.inputs.extend(order.iter().map(|&v| v as f32));
+                        self.targets.extend_from_slice(target);
+                        self.row_problem.push(k as i64);
+                    }
+                }
+                self.problem.push(k as i64);
+                self.goal.extend(goal.iter());
+                self.obstacles.extend(obstacles);
+                self.duration.push(*duration);
+                self.steps.push(*steps as i64);
+            }
+        }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.row_problem.len()
+    }
+
+    /// Serialise with `metadata` into safetensors bytes.
+    pub fn to_bytes(&self, metadata: HashMap<String, String>) -> Result<Vec<u8>, String> {
+        let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let f64s = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let i64s = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let (rows, n) = (self.rows(), self.problem.len());
+        let tensors: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
+            ("inputs", Dtype::F32, vec![rows, self.input_dim], f32s(&self.inputs)),
+            ("targets", Dtype::F32, vec![rows, self.target_dim], f32s(&self.targets)),
+            ("row_problem", Dtype::I64, vec![rows], i64s(&self.row_problem)),
+            ("problem", Dtype::I64, vec![n], i64s(&self.problem)),
+            ("goal", Dtype::F64, vec![n, NA], f64s(&self.goal)),
+            ("obstacles", Dtype::F64, vec![n, self.obstacle_dim], f64s(&self.obstacles)),
+            ("duration", Dtype::F64, vec![n], f64s(&self.duration)),
+            ("steps", Dtype::I64, vec![n], i64s(&self.steps)),
+            ("failed", Dtype::I64, vec![self.failed.len()], i64s(&self.failed)),
+        ];
+        let views = tensors
+            .iter()
+            .map(|(name, dtype, shape, bytes)| {
+                TensorView::new(*dtype, shape.clone(), bytes).map(|v| (name.to_string(), v)).map_err(|e| e.to_string())
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        safetensors::serialize(views, Some(metadata)).map_err(|e| e.to_string())
+    }
+
+    /// Parse a shard's bytes (all tensors checked for name, dtype and shape).
+    pub fn from_bytes(bytes: &[u8]) -> Result<(ShardData, HashMap<String, String>), String> {
+        let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
+        let metadata = meta.metadata().clone().unwrap_or_default();
+        let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| e.to_string())?;
+        let get = |name: &str, dtype: Dtype, rank: usize| -> Result<(Vec<usize>, Vec<u8>), String> {
+            let t = st.tensor(name).map_err(|_| format!("missing tensor {name}"))?;
+            if t.dtype() != dtype || t.shape().len() != rank {
+                return Err(format!("tensor {name} is {:?} {:?}, expected {dtype:?} of rank {rank}", t.dtype(), t.shape()));
+            }
+            Ok((t.shape().to_vec(), t.data().to_vec()))
+        };
+        let f32s = |b: &[u8]| b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
+        let f64s = |b: &[u8]| b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
+        let i64s = |b: &[u8]| b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
+        let (si, inputs) = get("inputs", Dtype::F32, 2)?;
+        let (st_, targets) = get("targets", Dtype::F32, 2)?;
+        let (_, row_problem) = get("row_problem", Dtype::I64, 1)?;
+        let (_, problem) = get("problem", Dtype::I64, 1)?;
+        let (_, goal) = get("goal", Dtype::F64, 2)?;
+        let (so, obstacles) = get("obstacles", Dtype::F64, 2)?;
+        let (_, duration) = get("duration", Dtype::F64, 1)?;
+        let (_, steps) = get("steps", Dtype::I64, 1)?;
+        let (_, failed) = get("failed", Dtype::I64, 1)?;
+        let data = ShardData {
+            inputs: f32s(&inputs),
+            targets: f32s(&targets),
+            input_dim: si[1],
+            target_dim: st_[1],
+            row_problem: i64s(&row_problem),
+            problem: i64s(&problem),
+            goal: f64s(&goal),
+            obstacles: f64s(&obstacles),
+            obstacle_dim: so[1],
+            duration: f64s(&duration),
+            steps: i64s(&steps),
+            failed: i64s(&failed),
+        };
+        let (rows, n) = (data.rows(), data.problem.len());
+        if si[0] != rows || st_[0] != rows || data.goal.len() != n * NA || data.duration.len() != n || data.steps.len() != n {
+            return Err("tensor lengths disagree (rows or problem counts)".into());
+        }
+        if data.inputs.iter().chain(&data.targets).any(|v| !v.is_finite()) {
+            return Err("non-finite value in inputs or targets".into());
+        }
+        Ok((data, metadata))
+    }
+}
+
+/// File name of shard `i` in a data-set directory.
+pub fn shard_file_name(i: usize) -> String {
+    format!("shard-{i:05}.safetensors")
+}
+
+/// Paths of a data-set directory.
+#[derive(Clone, Debug)]
+pub struct DatasetDir {
+    pub dir: PathBuf,
+}
+
+impl DatasetDir {
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        DatasetDir { dir: dir.into() }
+    }
+
+    pub fn spec_path(&self) -> PathBuf {
+        self.dir.join("spec.json")
+    }
+
+    pub fn manifest_path(&self) -> PathBuf {
+        self.dir.join("manifest.json")
+    }
+
+    pub fn shard_path(&self, i: usize) -> PathBuf {
+        self.dir.join(shard_file_name(i))
+    }
+
+    /// Create the directory and record `spec`, or check that it matches the spec already
+    /// recorded there (a restart, or another shard worker of the same job).
+    pub fn prepare(&self, spec: &DatasetSpec) -> Result<(), DatasetError> {
+        spec.check()?;
+        std::fs::create_dir_all(&self.dir).map_err(io_err(&self.dir))?;
+        let path = self.spec_path();
+        match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let existing: DatasetSpec = serde_json::from_str(&text)
+                    .map_err(|e| DatasetError::Invalid { path: path.clone(), detail: e.to_string() })?;
+                if &existing != spec {
+                    return Err(DatasetError::SpecMismatch {
+                        dir: self.dir.clone(),
+                        existing: existing.summary(),
+                        requested: spec.summary(),
+                    });
+                }
+                Ok(())
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let text = serde_json::to_string_pretty(spec).expect("spec serialises");
+                write_atomic(&path, text.as_bytes()).map_err(io_err(&path))
+            }
+            Err(e) => Err(DatasetError::Io { path, source: e }),
+        }
+    }
+
+    /// The recorded spec.
+    pub fn spec(&self) -> Result<DatasetSpec, DatasetError> {
+        let path = self.spec_path();
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        serde_json::from_str(&text).map_err(|e| DatasetError::Invalid { path, detail: e.to_string() })
+    }
+
+    /// Read and check shard `i` against `spec`: `Ok(None)` when it does not exist yet.
+    pub fn read_shard(&self, spec: &DatasetSpec, i: usize) -> Result<Option<ShardData>, DatasetError> {
+        let path = self.shard_path(i);
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(DatasetError::Io { path, source: e }),
+        };
+        let invalid = |detail: String| DatasetError::Invalid { path: path.clone(), detail };
+        let (data, meta) = ShardData::from_bytes(&bytes).map_err(invalid)?;
+        let want = shard_metadata(spec, i);
+        for key in ["format", "spec", "shard"] {
+            if meta.get(key) != want.get(key) {
+                return Err(invalid(format!(
+                    "metadata {key} is {:?}, expected {:?}",
+                    meta.get(key),
+                    want.get(key)
+                )));
+            }
+        }
+        let range = spec.shard_problems(i);
+        let mut seen: Vec<i64> = data.problem.iter().chain(&data.failed).copied().collect();
+        seen.sort_unstable();
+        if seen != range.clone().map(|k| k as i64).collect::<Vec<_>>() {
+            return Err(invalid(format!("does not account for exactly the problems {range:?}")));
+        }
+        Ok(Some(data))
+    }
+
+    /// Write shard `i` atomically (temporary file, fsync, rename).
+    pub fn write_shard(&self, spec: &DatasetSpec, i: usize, data: &ShardData, extra: &[(&str, String)]) -> Result<(), DatasetError> {
+        let mut meta = shard_metadata(spec, i);
+        meta.insert("rows".into(), data.rows().to_string());
+        meta.insert("succeeded".into(), data.problem.len().to_string());
+        meta.insert("failed".into(), data.failed.len().to_string());
+        for (k, v) in extra {
+            meta.insert(k.to_string(), v.clone());
+        }
+        let path = self.shard_path(i);
+        let bytes = data.to_bytes(meta).map_err(|detail| DatasetError::Invalid { path: path.clone(), detail })?;
+        write_atomic(&path, &bytes).map_err(io_err(&path))
+    }
+}
+
+/// The metadata every shard of `spec` carries (checked when it is read back).
+fn shard_metadata(spec: &DatasetSpec, i: usize) -> HashMap<String, String> {
+    let mut m = HashMap::new();
+    m.insert("format".into(), DATASET_FORMAT.into());
+    m.insert("spec".into(), serde_json::to_string(spec).expect("spec serialises"));
+    m.insert("shard".into(), format!("{i}/{}", spec.num_shards()));
+    m.insert("policy".into(), spec.expert.policy().name().into());
+    m.insert("code_version".into(), crate::VERSION.into());
+    m
+}

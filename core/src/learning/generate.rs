@@ -1,0 +1,343 @@
+//! Data generation: run the expert on every problem of a shard (problems in parallel on
+//! the rayon pool), keep the successful runs as training rows, and write each shard
+//! atomically; complete shards are skipped on a restart, so a killed job resumes where
+//! it stopped and never trusts a half-written file.
+//!
+//! Work split: shard `i` belongs to worker `i mod N` of `--shard I/N`, so many machines
+//! (a Slurm job array, a Kubernetes Indexed Job) can fill one directory together.
+
+use super::dataset::{DatasetDir, DatasetError, DatasetSpec, Expert, Record, ShardData};
+use super::features::{control_input, via_point_input, via_point_target};
+use crate::collision::CollisionChecker;
+use crate::dynamics::join_state;
+use crate::kinematics::hanging_configuration;
+use crate::model::Model;
+use crate::planners::ilqr::{MpcSettings, plan_mpc};
+use crate::planners::validation::{Validation, validate};
+use crate::planners::vpsto::{VpstoSettings, plan};
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Which shards this worker generates: those with `index % count == worker`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShardAssignment {
+    pub worker: usize,
+    pub count: usize,
+}
+
+impl ShardAssignment {
+    pub const ALL: ShardAssignment = ShardAssignment { worker: 0, count: 1 };
+
+    /// Parse `I/N` (0 ≤ I < N).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let (i, n) = s.split_once('/').ok_or_else(|| format!("--shard must be I/N (e.g. 0/4), got {s:?}"))?;
+        let (worker, count): (usize, usize) = (
+            i.trim().parse().map_err(|_| format!("--shard {s:?}: I is not a number"))?,
+            n.trim().parse().map_err(|_| format!("--shard {s:?}: N is not a number"))?,
+        );
+        if count == 0 || worker >= count {
+            return Err(format!("--shard {s:?}: need 0 ≤ I < N"));
+        }
+        Ok(ShardAssignment { worker, count })
+    }
+
+    pub fn shards(&self, spec: &DatasetSpec) -> Vec<usize> {
+        (0..spec.num_shards()).filter(|i| i % self.count == self.worker).collect()
+    }
+}
+
+/// Expert settings used for data generation (fixed per code version; recorded in every
+/// shard).
+#[derive(Clone, Debug)]
+pub struct ExpertSettings {
+    pub vpsto: VpstoSettings,
+    pub mpc: MpcSettings,
+}
+
+impl Default for ExpertSettings {
+    fn default() -> Self {
+        // Problems run in parallel; each VP-STO search costs its population sequentially.
+        ExpertSettings { vpsto: VpstoSettings { parallel: false, ..VpstoSettings::default() }, mpc: MpcSettings::default() }
+    }
+}
+
+impl ExpertSettings {
+    fn describe(&self, expert: Expert) -> String {
+        match expert {
+            Expert::Vpsto => format!("{:?}", self.vpsto),
+            Expert::Ilqr => format!("{:?}", self.mpc),
+        }
+    }
+}
+
+/// Does a validated expert trajectory count as a success (collision-free, within every
+/// limit)?
+pub fn expert_succeeded(v: &Validation) -> bool {
+    const ROUNDING: f64 = 1e-6;
+    v.collision_free
+        && v.max_position_violation == 0.0
+        && v.max_velocity_ratio <= 1.0 + ROUNDING
+        && v.max_acceleration_ratio <= 1.0 + ROUNDING
+}
+
+/// Run the expert of `spec` on problem `k`.
+pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings, k: usize) -> Record {
+    let Some(problem) = spec.problem(model, k) else {
+        return Record::Failed { reason: "no valid goal found".into() };
+    };
+    let scene = problem.scenario.scene();
+    let mut checker = CollisionChecker::new(model, &scene);
+    let obstacles = problem.scenario.obstacle_parameters();
+    let start = problem.scenario.start_qa_or_default(model);
+    match spec.expert {
+        Expert::Vpsto => {
+            let s = VpstoSettings { seed: spec.expert_seed(k), ..settings.vpsto.clone() };
+            let r = plan(model, &checker, &start, &problem.goal, &s);
+            if !expert_succeeded(&r.validation) {
+                return Record::Failed { reason: format!("VP-STO: {:?}", r.validation) };
+            }
+            let row = (via_point_input(&start, &problem.goal, &obstacles), via_point_target(&r.via_points));
+            Record::Ok {
+                rows: vec![row],
+                goal: problem.goal,
+                obstacles,
+                duration: r.duration,
+                steps: r.trajectory.len(),
+            }
+        }
+        Expert::Ilqr => {
+            let r = plan_mpc(model, &scene, &problem.goal, &settings.mpc);
+            let v = validate(model, &mut checker, &r.trajectory, &problem.goal);
+            if !r.success || !expert_succeeded(&v) {
+                return Record::Failed { reason: format!("iLQR-MPC: {} ({}); {v:?}", r.stop.key, r.stop.detail) };
+            }
+            let goal_q = hanging_configuration(model, &problem.goal);
+            let t = &r.trajectory;
+            let us = t.u.as_deref().unwrap_or(&[]);
+            let rows = us
+                .iter()
+                .enumerate()
+                .map(|(i, u)| {
+                    let x = join_state(&t.q[i], &t.qd[i]);
+                    (control_input(&x, &goal_q, &obstacles), u.iter().map(|&v| v as f32).collect())
+                })
+                .collect();
+            Record::Ok { rows, goal: problem.goal, obstacles, duration: t.duration(), steps: t.len() }
+        }
+    }
+}
+
+/// Generate shard `i` (problems in parallel where the `parallel` feature is on), with
+/// the reason of each failed problem. `progress` is called once per finished problem.
+pub fn generate_shard(
+    model: &Model,
+    spec: &DatasetSpec,
+    settings: &ExpertSettings,
+    i: usize,
+    progress: &(dyn Fn() + Sync),
+) -> (ShardData, Vec<String>) {
+    let problems: Vec<usize> = spec.shard_problems(i).collect();
+    let run = |&k: &usize| {
+        let r = run_problem(model, spec, settings, k);
+        progress();
+        r
+    };
+    #[cfg(feature = "parallel")]
+    let records: Vec<Record> = {
+        use rayon::prelude::*;
+        problems.par_iter().map(run).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let records: Vec<Record> = problems.iter().map(run).collect();
+    let mut data = ShardData::new(spec.expert.policy(), spec.scenario);
+    let mut reasons = Vec::new();
+    for (k, r) in problems.iter().zip(&records) {
+        data.push(*k, r);
+        if let Record::Failed { reason } = r {
+            reasons.push(format!("{k}: {reason}"));
+        }
+    }
+    (data, reasons)
+}
+
+/// What a [`generate`] run did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct GenerateReport {
+    /// Shards of this worker that were already complete and skipped.
+    pub skipped: usize,
+    /// Shards generated by this run.
+    pub generated: usize,
+    /// Shards found with a final name that did not check out (regenerated), with reasons.
+    pub replaced: Vec<String>,
+    pub succeeded: usize,
+    pub failed: usize,
+    pub rows: usize,
+    pub seconds: f64,
+}
+
+/// Events for a progress display.
+#[derive(Clone, Copy, Debug)]
+pub enum Progress {
+    /// Total problems this run will attempt (after skipping complete shards) and how many
+    /// of this worker's problems were already done.
+    Start { todo: usize, already_done: usize },
+    /// One more problem finished.
+    Problem,
+    /// Shard `index` written.
+    Shard { index: usize },
+}
+
+/// Generate this worker's missing shards of `spec` into `dir` and rebuild the manifest.
+pub fn generate(
+    model: &Model,
+    dir: &Path,
+    spec: &DatasetSpec,
+    settings: &ExpertSettings,
+    assignment: ShardAssignment,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<GenerateReport, DatasetError> {
+    let t0 = std::time::Instant::now();
+    let ds = DatasetDir::new(dir);
+    ds.prepare(spec)?;
+    remove_stale_temporaries(&ds, spec, assignment);
+    let mut report = GenerateReport::default();
+    let mut todo = Vec::new();
+    let mut done_problems = 0;
+    for i in assignment.shards(spec) {
+        match ds.read_shard(spec, i) {
+            Ok(Some(_)) => {
+                report.skipped += 1;
+                done_problems += spec.shard_problems(i).len();
+            }
+            Ok(None) => todo.push(i),
+            Err(e) => {
+                report.replaced.push(e.to_string());
+                todo.push(i);
+            }
+        }
+    }
+    let todo_problems = todo.iter().map(|&i| spec.shard_problems(i).len()).sum();
+    progress(Progress::Start { todo: todo_problems, already_done: done_problems });
+    let describe = settings.describe(spec.expert);
+    let tick = || progress(Progress::Problem);
+    for i in todo {
+        let (data, reasons) = generate_shard(model, spec, settings, i, &tick);
+        let failed: Vec<String> = data.failed.iter().map(|k| k.to_string()).collect();
+        ds.write_shard(
+            spec,
+            i,
+            &data,
+            &[
+                ("expert_settings", describe.clone()),
+                ("failed_problems", failed.join(",")),
+                ("failure_reasons", reasons.join("\n")),
+            ],
+        )?;
+        report.generated += 1;
+        report.succeeded += data.problem.len();
+        report.failed += data.failed.len();
+        report.rows += data.rows();
+        progress(Progress::Shard { index: i });
+    }
+    write_manifest(&ds)?;
+    report.seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Temporary files of this worker's shards left by a killed run (never of other
+/// workers' shards, which may be in flight).
+fn remove_stale_temporaries(ds: &DatasetDir, spec: &DatasetSpec, assignment: ShardAssignment) {
+    let mine: Vec<String> = assignment.shards(spec).iter().map(|&i| format!(".{}.tmp-", super::dataset::shard_file_name(i))).collect();
+    if let Ok(entries) = std::fs::read_dir(&ds.dir) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if mine.iter().any(|m| name.starts_with(m.as_str())) {
+                std::fs::remove_file(e.path()).ok();
+            }
+        }
+    }
+}
+
+/// Summary of a data-set directory, rebuilt from the shard headers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Manifest {
+    pub format: &'static str,
+    pub spec: DatasetSpec,
+    pub complete: bool,
+    pub shards_total: usize,
+    pub shards_present: usize,
+    pub missing_shards: Vec<usize>,
+    pub succeeded: usize,
+    pub failed: usize,
+    pub rows: usize,
+    /// Problems whose expert run failed (left out of the rows).
+    pub failed_problems: Vec<usize>,
+    pub code_versions: Vec<String>,
+    pub expert_settings: Vec<String>,
+}
+
+/// Read only the metadata header of a safetensors file.
+pub fn read_safetensors_metadata(path: &Path) -> Result<HashMap<String, String>, DatasetError> {
+    use std::io::Read;
+    let invalid = |detail: String| DatasetError::Invalid { path: path.to_path_buf(), detail };
+    let mut f = std::fs::File::open(path).map_err(|source| DatasetError::Io { path: path.to_path_buf(), source })?;
+    let mut len = [0u8; 8];
+    f.read_exact(&mut len).map_err(|e| invalid(format!("no safetensors header: {e}")))?;
+    let n = u64::from_le_bytes(len);
+    if n > 100_000_000 {
+        return Err(invalid(format!("header length {n} is implausible")));
+    }
+    let mut header = vec![0u8; n as usize];
+    f.read_exact(&mut header).map_err(|e| invalid(format!("truncated header: {e}")))?;
+    let v: serde_json::Value = serde_json::from_slice(&header).map_err(|e| invalid(format!("header: {e}")))?;
+    let meta = v.get("__metadata__").and_then(|m| m.as_object()).cloned().unwrap_or_default();
+    Ok(meta.into_iter().filter_map(|(k, v)| v.as_str().map(|s| (k, s.to_string()))).collect())
+}
+
+/// Rebuild `manifest.json` of a data-set directory from its spec and shard headers.
+pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
+    let spec = ds.spec()?;
+    let mut m = Manifest {
+        format: super::dataset::DATASET_FORMAT,
+        spec: spec.clone(),
+        complete: false,
+        shards_total: spec.num_shards(),
+        shards_present: 0,
+        missing_shards: Vec::new(),
+        succeeded: 0,
+        failed: 0,
+        rows: 0,
+        failed_problems: Vec::new(),
+        code_versions: Vec::new(),
+        expert_settings: Vec::new(),
+    };
+    let count = |meta: &HashMap<String, String>, key: &str| meta.get(key).and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
+    for i in 0..spec.num_shards() {
+        let path = ds.shard_path(i);
+        if !path.exists() {
+            m.missing_shards.push(i);
+            continue;
+        }
+        let meta = read_safetensors_metadata(&path)?;
+        m.shards_present += 1;
+        m.succeeded += count(&meta, "succeeded");
+        m.failed += count(&meta, "failed");
+        m.rows += count(&meta, "rows");
+        if let Some(f) = meta.get("failed_problems") {
+            m.failed_problems.extend(f.split(',').filter_map(|v| v.parse::<usize>().ok()));
+        }
+        for (key, list) in [("code_version", &mut m.code_versions), ("expert_settings", &mut m.expert_settings)] {
+            if let Some(v) = meta.get(key)
+                && !list.contains(v)
+            {
+                list.push(v.clone());
+            }
+        }
+    }
+    m.complete = m.missing_shards.is_empty();
+    let text = serde_json::to_string_pretty(&m).expect("manifest serialises");
+    let path = ds.manifest_path();
+    crate::io::write_atomic(&path, text.as_bytes()).map_err(|source| DatasetError::Io { path, source })?;
+    Ok(m)
+}
