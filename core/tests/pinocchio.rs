@@ -28,7 +28,7 @@ fn python() -> PathBuf {
 }
 
 const HOW_TO: &str = "create the venv from the workspace root with\n  \
-    python3 -m venv .venv && .venv/bin/pip install -r tests/pinocchio/requirements.txt\n\
+    python3 -m venv .venv && .venv/bin/pip install -r tests/requirements.txt\n\
     (or point CRANEPLAN_PYTHON at an interpreter that has `pin` and `numpy`)";
 
 /// Per-sample norm-wise relative error `‖a − b‖ / ‖b‖`.

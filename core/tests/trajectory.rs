@@ -173,7 +173,8 @@ fn exact_min_duration_is_analytic_and_bounds_every_sampling() {
     // and within the sampling's resolution of it.
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     for _ in 0..20 {
-        let knots = DMatrix::from_fn(10, 3, |i, _| if i == 0 || i == 9 { 0.0 } else { rng.random_range(-1.0..1.0) });
+        let knots =
+            DMatrix::from_fn(10, 3, |i, _| if i == 0 || i == 9 { 0.0 } else { rng.random_range(-1.0..1.0) });
         let sp = Spline::new(knots);
         let (v, a) = ([1.0, 0.8, 1.2], [4.0, 6.0, 3.0]);
         let exact = sp.exact_min_duration(&v, &a);

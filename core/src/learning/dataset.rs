@@ -28,7 +28,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, TensorView};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -181,10 +181,7 @@ impl DatasetSpec {
     /// Reject requests that cannot make a data set.
     pub fn check(&self) -> Result<(), DatasetError> {
         if self.format != DATASET_FORMAT {
-            return Err(DatasetError::Request(format!(
-                "format {:?} is not {DATASET_FORMAT:?}",
-                self.format
-            )));
+            return Err(DatasetError::Request(format!("format {:?} is not {DATASET_FORMAT:?}", self.format)));
         }
         if self.count == 0 {
             return Err(DatasetError::Request("count must be at least 1".into()));
@@ -219,7 +216,9 @@ impl DatasetSpec {
         match self.scenario {
             ScenarioKind::None => Scenario::none(),
             ScenarioKind::Wall => Scenario::wall(WALL_TRAINING_HEIGHTS[k % WALL_TRAINING_HEIGHTS.len()]),
-            ScenarioKind::Trees => Scenario::trees(tree_layout(mix(self.seed, LAYOUT_STREAM, (k / self.per_layout) as u64))),
+            ScenarioKind::Trees => {
+                Scenario::trees(tree_layout(mix(self.seed, LAYOUT_STREAM, (k / self.per_layout) as u64)))
+            }
         }
     }
 
@@ -241,7 +240,11 @@ impl DatasetSpec {
             self.count,
             self.seed,
             self.shard_size,
-            if self.scenario == ScenarioKind::Trees { format!(" / {} per layout", self.per_layout) } else { String::new() }
+            if self.scenario == ScenarioKind::Trees {
+                format!(" / {} per layout", self.per_layout)
+            } else {
+                String::new()
+            }
         )
     }
 }
@@ -252,7 +255,10 @@ pub fn tree_layout(seed: u64) -> [[f64; 2]; TREE_COUNT] {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     loop {
         let p: [[f64; 2]; TREE_COUNT] = std::array::from_fn(|_| {
-            [rng.random_range(TREE_AREA_X[0]..=TREE_AREA_X[1]), rng.random_range(TREE_AREA_Y[0]..=TREE_AREA_Y[1])]
+            [
+                rng.random_range(TREE_AREA_X[0]..=TREE_AREA_X[1]),
+                rng.random_range(TREE_AREA_Y[0]..=TREE_AREA_Y[1]),
+            ]
         });
         if Scenario::trees(p).validate(&Model::default_crane()).is_ok() {
             return p;
@@ -281,7 +287,13 @@ pub struct ShardData {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Record {
     /// Training rows (inputs, targets), and the expert trajectory's duration and samples.
-    Ok { rows: Vec<(Vec<f32>, Vec<f32>)>, goal: ActuatedVector, obstacles: Vec<f64>, duration: f64, steps: usize },
+    Ok {
+        rows: Vec<(Vec<f32>, Vec<f32>)>,
+        goal: ActuatedVector,
+        obstacles: Vec<f64>,
+        duration: f64,
+        steps: usize,
+    },
     /// The expert failed (or no goal was found); the reason for the log.
     Failed { reason: String },
 }
@@ -289,7 +301,12 @@ pub enum Record {
 impl ShardData {
     pub fn new(policy: Policy, scenario: ScenarioKind) -> Self {
         let p = scenario.obstacle_parameters();
-        ShardData { input_dim: policy.inputs(p), target_dim: policy.outputs(), obstacle_dim: p, ..Default::default() }
+        ShardData {
+            input_dim: policy.inputs(p),
+            target_dim: policy.outputs(),
+            obstacle_dim: p,
+            ..Default::default()
+        }
     }
 
     /// Append problem `k`'s record. For trees every row is added a second time with the
@@ -325,8 +342,10 @@ impl ShardData {
         self.row_problem.len()
     }
 
-    /// Serialise with `metadata` into safetensors bytes.
-    pub fn to_bytes(&self, metadata: HashMap<String, String>) -> Result<Vec<u8>, String> {
+    /// Serialise with `metadata` into safetensors bytes. The metadata is stored as one
+    /// JSON object under the key [`METADATA_KEY`]: safetensors writes its metadata map in
+    /// hash order, so several keys would make the bytes differ from run to run.
+    pub fn to_bytes(&self, metadata: &BTreeMap<String, String>) -> Result<Vec<u8>, String> {
         let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let f64s = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let i64s = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
@@ -345,27 +364,41 @@ impl ShardData {
         let views = tensors
             .iter()
             .map(|(name, dtype, shape, bytes)| {
-                TensorView::new(*dtype, shape.clone(), bytes).map(|v| (name.to_string(), v)).map_err(|e| e.to_string())
+                TensorView::new(*dtype, shape.clone(), bytes)
+                    .map(|v| (name.to_string(), v))
+                    .map_err(|e| e.to_string())
             })
             .collect::<Result<Vec<_>, _>>()?;
-        safetensors::serialize(views, Some(metadata)).map_err(|e| e.to_string())
+        let packed =
+            HashMap::from([(METADATA_KEY.to_string(), serde_json::to_string(metadata).expect("map"))]);
+        safetensors::serialize(views, Some(packed)).map_err(|e| e.to_string())
     }
 
     /// Parse a shard's bytes (all tensors checked for name, dtype and shape).
-    pub fn from_bytes(bytes: &[u8]) -> Result<(ShardData, HashMap<String, String>), String> {
+    pub fn from_bytes(bytes: &[u8]) -> Result<(ShardData, BTreeMap<String, String>), String> {
         let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
-        let metadata = meta.metadata().clone().unwrap_or_default();
+        let metadata = unpack_metadata(meta.metadata().as_ref())?;
         let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| e.to_string())?;
         let get = |name: &str, dtype: Dtype, rank: usize| -> Result<(Vec<usize>, Vec<u8>), String> {
             let t = st.tensor(name).map_err(|_| format!("missing tensor {name}"))?;
             if t.dtype() != dtype || t.shape().len() != rank {
-                return Err(format!("tensor {name} is {:?} {:?}, expected {dtype:?} of rank {rank}", t.dtype(), t.shape()));
+                return Err(format!(
+                    "tensor {name} is {:?} {:?}, expected {dtype:?} of rank {rank}",
+                    t.dtype(),
+                    t.shape()
+                ));
             }
             Ok((t.shape().to_vec(), t.data().to_vec()))
         };
-        let f32s = |b: &[u8]| b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
-        let f64s = |b: &[u8]| b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
-        let i64s = |b: &[u8]| b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>();
+        let f32s = |b: &[u8]| {
+            b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
+        };
+        let f64s = |b: &[u8]| {
+            b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
+        };
+        let i64s = |b: &[u8]| {
+            b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
+        };
         let (si, inputs) = get("inputs", Dtype::F32, 2)?;
         let (st_, targets) = get("targets", Dtype::F32, 2)?;
         let (_, row_problem) = get("row_problem", Dtype::I64, 1)?;
@@ -390,7 +423,12 @@ impl ShardData {
             failed: i64s(&failed),
         };
         let (rows, n) = (data.rows(), data.problem.len());
-        if si[0] != rows || st_[0] != rows || data.goal.len() != n * NA || data.duration.len() != n || data.steps.len() != n {
+        if si[0] != rows
+            || st_[0] != rows
+            || data.goal.len() != n * NA
+            || data.duration.len() != n
+            || data.steps.len() != n
+        {
             return Err("tensor lengths disagree (rows or problem counts)".into());
         }
         if data.inputs.iter().chain(&data.targets).any(|v| !v.is_finite()) {
@@ -398,6 +436,16 @@ impl ShardData {
         }
         Ok((data, metadata))
     }
+}
+
+/// The one safetensors metadata key of our files; its value is a JSON object of strings.
+pub const METADATA_KEY: &str = "craneplan";
+
+/// Our metadata from a safetensors metadata map ([`METADATA_KEY`]).
+pub fn unpack_metadata(meta: Option<&HashMap<String, String>>) -> Result<BTreeMap<String, String>, String> {
+    let text =
+        meta.and_then(|m| m.get(METADATA_KEY)).ok_or_else(|| format!("no {METADATA_KEY:?} metadata"))?;
+    serde_json::from_str(text).map_err(|e| format!("metadata: {e}"))
 }
 
 /// File name of shard `i` in a data-set directory.
@@ -492,7 +540,13 @@ impl DatasetDir {
     }
 
     /// Write shard `i` atomically (temporary file, fsync, rename).
-    pub fn write_shard(&self, spec: &DatasetSpec, i: usize, data: &ShardData, extra: &[(&str, String)]) -> Result<(), DatasetError> {
+    pub fn write_shard(
+        &self,
+        spec: &DatasetSpec,
+        i: usize,
+        data: &ShardData,
+        extra: &[(&str, String)],
+    ) -> Result<(), DatasetError> {
         let mut meta = shard_metadata(spec, i);
         meta.insert("rows".into(), data.rows().to_string());
         meta.insert("succeeded".into(), data.problem.len().to_string());
@@ -501,14 +555,15 @@ impl DatasetDir {
             meta.insert(k.to_string(), v.clone());
         }
         let path = self.shard_path(i);
-        let bytes = data.to_bytes(meta).map_err(|detail| DatasetError::Invalid { path: path.clone(), detail })?;
+        let bytes =
+            data.to_bytes(&meta).map_err(|detail| DatasetError::Invalid { path: path.clone(), detail })?;
         write_atomic(&path, &bytes).map_err(io_err(&path))
     }
 }
 
 /// The metadata every shard of `spec` carries (checked when it is read back).
-fn shard_metadata(spec: &DatasetSpec, i: usize) -> HashMap<String, String> {
-    let mut m = HashMap::new();
+fn shard_metadata(spec: &DatasetSpec, i: usize) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
     m.insert("format".into(), DATASET_FORMAT.into());
     m.insert("spec".into(), serde_json::to_string(spec).expect("spec serialises"));
     m.insert("shard".into(), format!("{i}/{}", spec.num_shards()));

@@ -16,7 +16,7 @@ use crate::planners::ilqr::{MpcSettings, plan_mpc};
 use crate::planners::validation::{Validation, validate};
 use crate::planners::vpsto::{VpstoSettings, plan};
 use serde::Serialize;
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Which shards this worker generates: those with `index % count == worker`.
@@ -58,7 +58,10 @@ pub struct ExpertSettings {
 impl Default for ExpertSettings {
     fn default() -> Self {
         // Problems run in parallel; each VP-STO search costs its population sequentially.
-        ExpertSettings { vpsto: VpstoSettings { parallel: false, ..VpstoSettings::default() }, mpc: MpcSettings::default() }
+        ExpertSettings {
+            vpsto: VpstoSettings { parallel: false, ..VpstoSettings::default() },
+            mpc: MpcSettings::default(),
+        }
     }
 }
 
@@ -110,7 +113,9 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
             let r = plan_mpc(model, &scene, &problem.goal, &settings.mpc);
             let v = validate(model, &mut checker, &r.trajectory, &problem.goal);
             if !r.success || !expert_succeeded(&v) {
-                return Record::Failed { reason: format!("iLQR-MPC: {} ({}); {v:?}", r.stop.key, r.stop.detail) };
+                return Record::Failed {
+                    reason: format!("iLQR-MPC: {} ({}); {v:?}", r.stop.key, r.stop.detail),
+                };
             }
             let goal_q = hanging_configuration(model, &problem.goal);
             let t = &r.trajectory;
@@ -248,7 +253,11 @@ pub fn generate(
 /// Temporary files of this worker's shards left by a killed run (never of other
 /// workers' shards, which may be in flight).
 fn remove_stale_temporaries(ds: &DatasetDir, spec: &DatasetSpec, assignment: ShardAssignment) {
-    let mine: Vec<String> = assignment.shards(spec).iter().map(|&i| format!(".{}.tmp-", super::dataset::shard_file_name(i))).collect();
+    let mine: Vec<String> = assignment
+        .shards(spec)
+        .iter()
+        .map(|&i| format!(".{}.tmp-", super::dataset::shard_file_name(i)))
+        .collect();
     if let Ok(entries) = std::fs::read_dir(&ds.dir) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
@@ -277,11 +286,13 @@ pub struct Manifest {
     pub expert_settings: Vec<String>,
 }
 
-/// Read only the metadata header of a safetensors file.
-pub fn read_safetensors_metadata(path: &Path) -> Result<HashMap<String, String>, DatasetError> {
+/// Read only the header of a safetensors file and return our metadata
+/// ([`super::dataset::METADATA_KEY`]).
+pub fn read_safetensors_metadata(path: &Path) -> Result<BTreeMap<String, String>, DatasetError> {
     use std::io::Read;
     let invalid = |detail: String| DatasetError::Invalid { path: path.to_path_buf(), detail };
-    let mut f = std::fs::File::open(path).map_err(|source| DatasetError::Io { path: path.to_path_buf(), source })?;
+    let mut f =
+        std::fs::File::open(path).map_err(|source| DatasetError::Io { path: path.to_path_buf(), source })?;
     let mut len = [0u8; 8];
     f.read_exact(&mut len).map_err(|e| invalid(format!("no safetensors header: {e}")))?;
     let n = u64::from_le_bytes(len);
@@ -290,9 +301,13 @@ pub fn read_safetensors_metadata(path: &Path) -> Result<HashMap<String, String>,
     }
     let mut header = vec![0u8; n as usize];
     f.read_exact(&mut header).map_err(|e| invalid(format!("truncated header: {e}")))?;
-    let v: serde_json::Value = serde_json::from_slice(&header).map_err(|e| invalid(format!("header: {e}")))?;
-    let meta = v.get("__metadata__").and_then(|m| m.as_object()).cloned().unwrap_or_default();
-    Ok(meta.into_iter().filter_map(|(k, v)| v.as_str().map(|s| (k, s.to_string()))).collect())
+    #[derive(serde::Deserialize)]
+    struct Header {
+        #[serde(rename = "__metadata__")]
+        metadata: Option<std::collections::HashMap<String, String>>,
+    }
+    let h: Header = serde_json::from_slice(&header).map_err(|e| invalid(format!("header: {e}")))?;
+    super::dataset::unpack_metadata(h.metadata.as_ref()).map_err(invalid)
 }
 
 /// Rebuild `manifest.json` of a data-set directory from its spec and shard headers.
@@ -312,7 +327,9 @@ pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
         code_versions: Vec::new(),
         expert_settings: Vec::new(),
     };
-    let count = |meta: &HashMap<String, String>, key: &str| meta.get(key).and_then(|v| v.parse::<usize>().ok()).unwrap_or(0);
+    let count = |meta: &BTreeMap<String, String>, key: &str| {
+        meta.get(key).and_then(|v| v.parse::<usize>().ok()).unwrap_or(0)
+    };
     for i in 0..spec.num_shards() {
         let path = ds.shard_path(i);
         if !path.exists() {
@@ -327,7 +344,9 @@ pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
         if let Some(f) = meta.get("failed_problems") {
             m.failed_problems.extend(f.split(',').filter_map(|v| v.parse::<usize>().ok()));
         }
-        for (key, list) in [("code_version", &mut m.code_versions), ("expert_settings", &mut m.expert_settings)] {
+        for (key, list) in
+            [("code_version", &mut m.code_versions), ("expert_settings", &mut m.expert_settings)]
+        {
             if let Some(v) = meta.get(key)
                 && !list.contains(v)
             {
