@@ -8,6 +8,7 @@
 pub mod collision;
 pub mod dynamics;
 pub mod kinematics;
+pub mod learning;
 pub mod model;
 pub mod planners;
 pub mod scene;
