@@ -8,6 +8,7 @@
 //! - [`mlp`]: architecture and the plain `f32` forward pass used for inference;
 //! - [`normalize`]: input/output standardisation stored with the weights;
 //! - [`network`]: a trained network in one `safetensors` file, loaded with exact checks;
+//! - [`policy`]: the via-point and control policies built on a network;
 //! - [`samples`]: training samples in memory and read from shards;
 //! - [`train`]: mini-batch training, checkpoints and resumption (feature `train`);
 //! - [`tensor_file`]: deterministic `safetensors` writing.
@@ -18,6 +19,7 @@ pub mod generate;
 pub mod mlp;
 pub mod network;
 pub mod normalize;
+pub mod policy;
 pub mod samples;
 pub mod tensor_file;
 #[cfg(feature = "train")]

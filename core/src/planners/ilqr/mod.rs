@@ -13,7 +13,7 @@ pub mod al_ilqr;
 pub mod constraints;
 pub mod guess;
 pub mod mpc;
-pub use mpc::{GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from};
+pub use mpc::{GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from};
 
 pub use al_ilqr::{AlIlqr, CostWeights, IlqrSettings, SolveReport};
 pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};

@@ -32,6 +32,52 @@ pub struct GoalTolerance {
     pub gripper: f64,
 }
 
+impl GoalTolerance {
+    /// Does a state at `d` from the goal count as arrived?
+    pub fn holds(&self, d: &GoalDistance) -> bool {
+        d.position <= self.position && d.velocity <= self.velocity && d.energy <= self.energy && d.gripper <= self.gripper
+    }
+}
+
+/// How far a state is from a goal, in the measures of [`GoalTolerance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalDistance {
+    pub position: f64,
+    pub velocity: f64,
+    pub energy: f64,
+    pub gripper: f64,
+}
+
+/// A goal at rest (actuated joints, grapple hanging) and its gripper position, for
+/// measuring [`GoalDistance`]s.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalCheck {
+    /// All 7 joints at the goal, q5 and q6 hanging.
+    pub goal_q: crate::model::JointVector,
+    /// Gripper position at the goal, world, m.
+    pub goal_gripper: nalgebra::Vector3<f64>,
+}
+
+impl GoalCheck {
+    pub fn new(model: &Model, goal_qa: &ActuatedVector) -> Self {
+        let goal_q = hanging_configuration(model, goal_qa);
+        let mut data = Data::new(model);
+        forward_kinematics(model, &mut data, &goal_q);
+        GoalCheck { goal_q, goal_gripper: gripper_position(model, &data) }
+    }
+
+    /// Distance of state `x` from the goal (`data` is scratch).
+    pub fn measure(&self, model: &Model, data: &mut Data, x: &State) -> GoalDistance {
+        let (q, qd) = split_state(x);
+        let position = (q - self.goal_q).amax();
+        let velocity = qd.amax();
+        let energy = grapple_energy(model, data, &q, &qd).normalized;
+        forward_kinematics(model, data, &q);
+        let gripper = (gripper_position(model, data) - self.goal_gripper).norm();
+        GoalDistance { position, velocity, energy, gripper }
+    }
+}
+
 impl Default for GoalTolerance {
     fn default() -> Self {
         GoalTolerance { position: 0.01, velocity: 0.01, energy: 1e-3, gripper: 0.03 }
@@ -127,9 +173,7 @@ pub fn plan_mpc_from(
     let n = settings.ilqr.horizon;
     let mut solver = AlIlqr::new(model, scene, goal_qa, settings.ilqr);
     let mut data = Data::new(model);
-    let goal_q = hanging_configuration(model, goal_qa);
-    forward_kinematics(model, &mut data, &goal_q);
-    let goal_gripper = gripper_position(model, &data);
+    let goal = GoalCheck::new(model, goal_qa);
 
     // First guess: lift–swing–lower (the start is parked between the stake walls, so the
     // direct path is nearly always blocked); retried from zero controls if that solve
@@ -167,19 +211,9 @@ pub fn plan_mpc_from(
     let (mut qs, mut qds, mut us) = (vec![q], vec![qd], Vec::new());
     let mut max_control_ratio: f64 = 0.0;
     let tol = settings.tolerance;
-    let measure = |data: &mut Data, x: &State| {
-        let (q, qd) = split_state(x);
-        let position = (q - goal_q).amax();
-        let velocity = qd.amax();
-        let energy = grapple_energy(model, data, &q, &qd).normalized;
-        forward_kinematics(model, data, &q);
-        let gripper = (gripper_position(model, data) - goal_gripper).norm();
-        (position, velocity, energy, gripper)
-    };
+    let measure = |data: &mut Data, x: &State| goal.measure(model, data, x);
     let mut m = measure(&mut data, &x);
-    let reached = |m: (f64, f64, f64, f64)| {
-        m.0 <= tol.position && m.1 <= tol.velocity && m.2 <= tol.energy && m.3 <= tol.gripper
-    };
+    let reached = |m: GoalDistance| tol.holds(&m);
     // Does the current plan reach the goal, feasibly and without clamped controls?
     let plan_reaches_goal = |solver: &AlIlqr, data: &mut Data| {
         settings.stop_resolving_at_goal
@@ -231,17 +265,17 @@ pub fn plan_mpc_from(
             key: "step_cap",
             detail: format!(
                 "{steps} steps: position error {:.3e}, velocity {:.3e}, energy {:.3e}, gripper {:.3} m",
-                m.0, m.1, m.2, m.3
+                m.position, m.velocity, m.energy, m.gripper
             ),
         }
     };
     MpcReport {
         success,
         steps,
-        gripper_error: m.3,
-        position_error: m.0,
-        velocity: m.1,
-        energy: m.2,
+        gripper_error: m.gripper,
+        position_error: m.position,
+        velocity: m.velocity,
+        energy: m.energy,
         compute_time_s: t0.elapsed().as_secs_f64(),
         iterations,
         used_lift_guess,
