@@ -7,6 +7,7 @@ mod kinematics;
 mod output;
 mod plan;
 mod planners;
+mod render;
 mod scenario;
 
 use anyhow::{Context, Result};
@@ -25,7 +26,7 @@ pub struct Cli {
     #[arg(long, global = true)]
     json: bool,
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -70,6 +71,10 @@ enum Command {
     /// Plan a motion with an expert planner (VP-STO or iLQR-MPC), validate it densely and
     /// write the trajectory JSON.
     Plan(plan::PlanArgs),
+    /// Draw the 3D view of a scenario (and optionally a planned path) offscreen to a PNG.
+    Render(render::RenderArgs),
+    /// Open the workbench (the default without a subcommand).
+    Gui,
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -101,14 +106,23 @@ fn load_model(path: Option<&PathBuf>) -> Result<Model> {
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
     let ctx = Globals { model: load_model(cli.crane.as_ref())?, json: cli.json };
-    match cli.command {
+    let Some(command) = cli.command else { return gui(ctx) };
+    match command {
         Command::Fk { q } => kinematics::fk(&ctx, &q),
         Command::Equilibrium { qa } => kinematics::equilibrium(&ctx, &qa),
         Command::Dynamics { q, qd, u } => dynamics::dynamics(&ctx, &q, qd.as_deref(), u.as_deref()),
         Command::Check { scenario, q, qa } => scenario::check(&ctx, &scenario, q.as_deref(), qa.as_deref()),
         Command::Plan(args) => plan::plan(&ctx, &args),
+        Command::Render(args) => render::render(&ctx, &args),
+        Command::Gui => gui(ctx),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
+}
+
+fn gui(ctx: Globals) -> Result<ExitCode> {
+    craneplan_app::gui::run(ctx.model)
+        .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))?;
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Print `value` as pretty JSON.

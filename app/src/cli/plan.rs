@@ -22,8 +22,9 @@ use std::process::ExitCode;
 /// Version tag of the trajectory JSON; bump on incompatible changes.
 pub const TRAJECTORY_FORMAT: &str = "craneplan.trajectory/1";
 
+/// Scenario, obstacle overrides and goal: shared by `plan` and `render`.
 #[derive(Debug, clap::Args)]
-pub struct PlanArgs {
+pub struct ProblemArgs {
     /// Scenario file, or a built-in name: none, wall, trees.
     #[arg(long, default_value = "none")]
     scenario: String,
@@ -42,6 +43,12 @@ pub struct PlanArgs {
     /// Rotator angle q7 for `--goal-xyz` (rad).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     q7: f64,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    problem: ProblemArgs,
     /// Expert planner.
     #[arg(long, value_enum)]
     planner: PlannerKind,
@@ -62,7 +69,7 @@ pub enum PlannerKind {
 }
 
 impl PlannerKind {
-    fn name(self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
             PlannerKind::Vpsto => "vpsto",
             PlannerKind::Ilqr => "ilqr",
@@ -86,7 +93,8 @@ pub struct PlanOutcome {
     pub stop: StopReason,
 }
 
-fn problem(g: &Globals, a: &PlanArgs) -> Result<Problem> {
+/// The scenario of `a` with its command-line overrides applied, validated.
+pub fn scenario_with_overrides(g: &Globals, a: &ProblemArgs) -> Result<Scenario> {
     let mut scenario = load_scenario(g, &a.scenario)?;
     if let Some(h) = a.wall_height {
         match scenario.obstacles {
@@ -111,26 +119,45 @@ fn problem(g: &Globals, a: &PlanArgs) -> Result<Problem> {
         scenario.obstacles = Obstacles::Trees { positions };
     }
     scenario.validate(&g.model).context("scenario after command-line overrides")?;
+    Ok(scenario)
+}
 
+/// The goal of `a` (or of the scenario), if one is given.
+fn goal_qa(g: &Globals, a: &ProblemArgs, scenario: &Scenario) -> Result<Option<ActuatedVector>> {
     let m = &g.model;
     let start_qa = scenario.start_qa_or_default(m);
-    let goal_qa = match (&a.goal, &a.goal_xyz, scenario.goal_qa) {
-        (Some(goal), _, _) => ActuatedVector::from(parse_vector("--goal", goal, QA_NAMES)?),
+    Ok(match (&a.goal, &a.goal_xyz, scenario.goal_qa) {
+        (Some(goal), _, _) => Some(ActuatedVector::from(parse_vector("--goal", goal, QA_NAMES)?)),
         (None, Some(xyz), _) => {
             let p = parse_vector("--goal-xyz", xyz, ["X", "Y", "Z"])?;
             let seed = start_qa;
-            solve_gripper_position(m, &Vector3::from(p), a.q7, Some(&seed)).context("--goal-xyz")?.qa
+            Some(solve_gripper_position(m, &Vector3::from(p), a.q7, Some(&seed)).context("--goal-xyz")?.qa)
         }
-        (None, None, Some(goal)) => ActuatedVector::from(goal),
-        (None, None, None) => {
-            bail!("no goal: give --goal q1,q2,q3,q4,q7 or --goal-xyz X,Y,Z (or goal_qa in the scenario)")
-        }
-    };
+        (None, None, Some(goal)) => Some(ActuatedVector::from(goal)),
+        (None, None, None) => None,
+    })
+}
+
+/// A full problem from scenario and goal; without a goal, `Ok(None)`.
+pub fn optional_problem(g: &Globals, a: &ProblemArgs) -> Result<(Scenario, Option<Problem>)> {
+    let scenario = scenario_with_overrides(g, a)?;
+    let Some(goal_qa) = goal_qa(g, a, &scenario)? else { return Ok((scenario, None)) };
+    let m = &g.model;
+    let start_qa = scenario.start_qa_or_default(m);
     let mut checker = CollisionChecker::new(m, &scenario.scene());
     let mut data = Data::new(m);
     let goal_gripper = check_goal(m, &mut checker, &mut data, &goal_qa).context("invalid goal")?;
     check_goal(m, &mut checker, &mut data, &start_qa).context("invalid start")?;
-    Ok(Problem { scenario, start_qa, goal_qa, goal_gripper })
+    Ok((scenario.clone(), Some(Problem { scenario, start_qa, goal_qa, goal_gripper })))
+}
+
+fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
+    match optional_problem(g, a)? {
+        (_, Some(p)) => Ok(p),
+        (_, None) => {
+            bail!("no goal: give --goal q1,q2,q3,q4,q7 or --goal-xyz X,Y,Z (or goal_qa in the scenario)")
+        }
+    }
 }
 
 fn rows<const N: usize>(v: &[nalgebra::SVector<f64, N>]) -> Vec<Vec<f64>> {
@@ -173,7 +200,7 @@ pub fn trajectory_json(planner: &str, p: &Problem, o: &PlanOutcome, v: &Validati
 }
 
 pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
-    let p = problem(g, a)?;
+    let p = problem(g, &a.problem)?;
     let outcome = super::planners::run(g, a.planner, &p, a.seed)?;
     let mut checker = CollisionChecker::new(&g.model, &p.scenario.scene());
     let v = validate(&g.model, &mut checker, &outcome.trajectory, &p.goal_qa);

@@ -1,0 +1,62 @@
+//! The workbench: side panel (scenario, goal, planners, view), status bar and the 3D view.
+
+use super::panels;
+use super::state::State;
+use super::viewport;
+use crate::render::{SceneMesh, scene};
+use craneplan::Model;
+use std::sync::Arc;
+
+#[derive(Debug)]
+pub struct Workbench {
+    pub state: State,
+    mesh: Option<(u64, Arc<SceneMesh>)>,
+}
+
+impl Workbench {
+    pub fn new(model: Arc<Model>) -> Workbench {
+        Workbench { state: State::new(model), mesh: None }
+    }
+
+    /// The whole UI (used by the window and by the tests' harness).
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.state.poll_job();
+        egui::Panel::left("controls").default_size(330.0).resizable(true).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                panels::scenario::show(ui, &mut self.state);
+                ui.separator();
+                panels::goal::show(ui, &mut self.state);
+                ui.separator();
+                panels::planners::show(ui, &mut self.state);
+                ui.separator();
+                panels::view::show(ui, &mut self.state);
+            });
+        });
+        egui::Panel::bottom("status").show(ui, |ui| {
+            ui.label(&self.state.status);
+        });
+        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
+            let mesh = self.mesh_now();
+            viewport::show(ui, &mut self.state, mesh);
+        });
+    }
+
+    /// The scene mesh for the current state (rebuilt only when the state changed).
+    fn mesh_now(&mut self) -> Arc<SceneMesh> {
+        let rev = self.state.revision;
+        match &self.mesh {
+            Some((r, m)) if *r == rev => m.clone(),
+            _ => {
+                let m = Arc::new(scene::build(&self.state.model, &self.state.scene_spec()));
+                self.mesh = Some((rev, m.clone()));
+                m
+            }
+        }
+    }
+}
+
+impl eframe::App for Workbench {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        Workbench::ui(self, ui);
+    }
+}

@@ -1,0 +1,12 @@
+//! Side-panel sections, one file each; they edit [`super::state::State`] through its
+//! methods and show what core answered.
+
+pub mod goal;
+pub mod planners;
+pub mod scenario;
+pub mod view;
+
+/// A problem line in red.
+pub(crate) fn problem(ui: &mut egui::Ui, text: &str) {
+    ui.colored_label(egui::Color32::from_rgb(190, 20, 20), text);
+}

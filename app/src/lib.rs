@@ -1,0 +1,5 @@
+//! Library side of the `craneplan` binary: the 3D renderer (usable headless) and the egui
+//! workbench, so that tests can drive both.
+
+pub mod gui;
+pub mod render;
