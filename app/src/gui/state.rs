@@ -250,7 +250,7 @@ impl State {
             planner,
         };
         self.job = Some(Job::spawn(request, repaint));
-        self.status = format!("{} running…", planner.label());
+        self.status = format!("{} running...", planner.label());
     }
 
     pub fn cancel_plan(&mut self) {

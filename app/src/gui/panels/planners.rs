@@ -9,7 +9,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
         let (label, elapsed) = (job.planner.label(), job.elapsed().as_secs_f64());
         ui.horizontal(|ui| {
             ui.spinner();
-            ui.label(format!("{label} planning… {elapsed:.1} s"));
+            ui.label(format!("{label} planning... {elapsed:.1} s"));
             if ui.button("Cancel").clicked() {
                 state.cancel_plan();
             }
@@ -33,7 +33,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     for r in &state.results {
         ui.horizontal_wrapped(|ui| {
             let [cr, cg, cb] = r.planner.color().map(|c| (c.powf(1.0 / 2.2) * 255.0) as u8);
-            ui.colored_label(egui::Color32::from_rgb(cr, cg, cb), "━━");
+            ui.colored_label(egui::Color32::from_rgb(cr, cg, cb), "——");
             ui.label(format!("{}: {}", r.planner.label(), r.summary));
         });
     }

@@ -49,7 +49,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
                 }
             }
             ui.small(format!(
-                "Drag a tree in the view; centres stay in x ∈ [{}, {}] m, y ∈ [{}, {}] m (yellow frame).",
+                "Drag a tree in the view; centres stay in x in [{}, {}] m, y in [{}, {}] m (yellow frame).",
                 TREE_AREA_X[0], TREE_AREA_X[1], TREE_AREA_Y[0], TREE_AREA_Y[1]
             ));
         }
