@@ -43,17 +43,17 @@ impl Job {
         let cancelled = Arc::new(AtomicBool::new(false));
         let flag = cancelled.clone();
         let planner = request.planner;
-        std::thread::Builder::new()
-            .name(format!("planner-{}", planner.label()))
-            .spawn(move || {
+        let spawned =
+            std::thread::Builder::new().name(format!("planner-{}", planner.label())).spawn(move || {
                 let result = run(&request);
                 if !flag.load(Ordering::Relaxed) {
                     tx.send(result).ok();
                     repaint();
                 }
-            })
-            .map(|_| ())
-            .unwrap_or_else(|e| eprintln!("cannot start the planner thread: {e}"));
+            });
+        if let Err(e) = spawned {
+            eprintln!("cannot start the planner thread: {e}");
+        }
         Job { planner, started: Instant::now(), cancelled, result: rx }
     }
 
