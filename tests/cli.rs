@@ -238,3 +238,146 @@ fn plan_writes_a_validated_trajectory_file() {
     assert_eq!(std::fs::read(&out).unwrap(), before);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A training shard as the data-set generator writes it: F32 `inputs` [n, ni] and
+/// `targets` [n, nt], written with the reference `safetensors` crate.
+fn write_shard(path: &Path, inputs: &[f32], targets: &[f32], ni: usize, nt: usize) {
+    use safetensors::tensor::{Dtype, TensorView};
+    let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let (xb, yb) = (bytes(inputs), bytes(targets));
+    let n = inputs.len() / ni;
+    let x = TensorView::new(Dtype::F32, vec![n, ni], &xb).unwrap();
+    let y = TensorView::new(Dtype::F32, vec![n, nt], &yb).unwrap();
+    std::fs::write(path, safetensors::serialize([("inputs", x), ("targets", y)], None).unwrap()).unwrap();
+}
+
+/// `n` samples of y = [sin(x0) + x1·x2, x0 − x2] on a grid-like sequence.
+fn synthetic(n: usize, offset: usize) -> (Vec<f32>, Vec<f32>) {
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for i in offset..offset + n {
+        let a = ((i * 37) % 101) as f32 / 50.0 - 1.0;
+        let b = ((i * 61) % 103) as f32 / 51.0 - 1.0;
+        let c = ((i * 17) % 107) as f32 / 53.0 - 1.0;
+        x.extend([a, b, c]);
+        y.extend([a.sin() + b * c, a - c]);
+    }
+    (x, y)
+}
+
+fn safetensors_metadata(path: &Path) -> std::collections::HashMap<String, String> {
+    let bytes = std::fs::read(path).unwrap();
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    meta.metadata().clone().unwrap()
+}
+
+#[test]
+fn train_writes_model_loss_csv_and_plot_and_resumes() {
+    let dir = std::env::temp_dir().join(format!("craneplan-train-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let data = dir.join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    let (x, y) = synthetic(300, 0);
+    write_shard(&data.join("shard-000.safetensors"), &x, &y, 3, 2);
+    let (x, y) = synthetic(200, 300);
+    write_shard(&data.join("shard-001.safetensors"), &x, &y, 3, 2);
+    // Unfinished writes are skipped.
+    std::fs::write(data.join(".shard-002.safetensors"), b"partial").unwrap();
+    std::fs::write(data.join("shard-002.safetensors.tmp"), b"partial").unwrap();
+    let d = data.to_str().unwrap();
+    let out = dir.join("net.safetensors");
+    let o = out.to_str().unwrap();
+    let base =
+        ["train", "--data", d, "--policy", "via-point", "--layers", "2", "--width", "16", "--seed", "4"];
+    let v = json(&[&base[..], &["--epochs", "4", "--out", o, "--json"]].concat());
+    assert_eq!(v["shards"], 2);
+    assert_eq!(v["train_samples"], 450);
+    assert_eq!(v["val_samples"], 50);
+    assert_eq!(v["epochs"], 4);
+    let meta = safetensors_metadata(&out);
+    assert_eq!(meta["policy"], "via-point");
+    assert_eq!((meta["inputs"].as_str(), meta["outputs"].as_str()), ("3", "2"));
+    assert_eq!((meta["layers"].as_str(), meta["width"].as_str()), ("2", "16"));
+    assert_eq!(meta["seed"], "4");
+    let csv = std::fs::read_to_string(dir.join("net.loss.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows[0], "epoch,train_loss,val_loss");
+    assert_eq!(rows.len(), 5);
+    let losses: Vec<Vec<f64>> =
+        rows[1..].iter().map(|r| r.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert!(losses.iter().enumerate().all(|(i, r)| r[0] == (i + 1) as f64 && r[1] > 0.0 && r[2] > 0.0));
+    assert!(losses[3][1] < losses[0][1], "the training loss falls: {csv}");
+    let png = std::fs::read(dir.join("net.loss.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(dir.join("net.ckpt.safetensors").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+
+    // Two epochs, then resumed to four: the same losses as the uninterrupted run.
+    let out2 = dir.join("net2.safetensors");
+    let o2 = out2.to_str().unwrap();
+    let r = craneplan(&[&base[..], &["--epochs", "2", "--out", o2]].concat());
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(safetensors_metadata(&out2)["epochs"], "2");
+    let r = craneplan(&[&base[..], &["--epochs", "4", "--out", o2, "--resume"]].concat());
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("after epoch 2"));
+    assert_eq!(std::fs::read_to_string(dir.join("net2.loss.csv")).unwrap(), csv);
+    let (m1, m2) = (safetensors_metadata(&out), safetensors_metadata(&out2));
+    for key in ["epochs", "train_loss", "val_loss"] {
+        assert_eq!(m1[key], m2[key], "{key}");
+    }
+    // Resuming with other settings is refused, naming the setting.
+    fails_with(
+        &[&base[..], &["--epochs", "4", "--out", o2, "--resume", "--lr", "0.01"]].concat(),
+        "learning rate",
+    );
+
+    // Bad input: one line, non-zero exit, and the existing model untouched.
+    let before = std::fs::read(&out).unwrap();
+    let with = |data: &str, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> =
+            ["train", "--data", data, "--policy", "control", "--layers", "1", "--width", "8", "--out", o]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let fails = |args: Vec<String>, needle: &str| {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails_with(&refs, needle);
+    };
+    fails(with("/nonexistent/data", &["--epochs", "2"]), "/nonexistent/data");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    fails(with(empty.to_str().unwrap(), &["--epochs", "2"]), "no *.safetensors shards");
+    fails(with(d, &["--epochs", "0"]), "--epochs");
+    let mixed = dir.join("mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    let (x, y) = synthetic(50, 0);
+    write_shard(&mixed.join("a.safetensors"), &x, &y, 3, 2);
+    write_shard(&mixed.join("b.safetensors"), &x[..100], &y[..50], 2, 1);
+    fails(with(mixed.to_str().unwrap(), &["--epochs", "2"]), "inputs has 2 columns");
+    let nan = dir.join("nan");
+    std::fs::create_dir_all(&nan).unwrap();
+    let (mut x, y) = synthetic(50, 0);
+    x[3 * 7 + 1] = f32::NAN;
+    write_shard(&nan.join("a.safetensors"), &x, &y, 3, 2);
+    fails(with(nan.to_str().unwrap(), &["--epochs", "2"]), "inputs row 7 column 1 is NaN");
+    std::fs::write(nan.join("a.safetensors"), b"not a shard").unwrap();
+    fails(with(nan.to_str().unwrap(), &["--epochs", "2"]), "not a safetensors file");
+    fails(with(d, &["--epochs", "2", "--optimizer", "lbfgs"]), "lbfgs");
+    let missing_out = ["train", "--data", d, "--policy", "control", "--layers", "1", "--width", "8"];
+    fails_with(
+        &[&missing_out[..], &["--epochs", "1", "--out", "/nonexistent/m.safetensors"]].concat(),
+        "does not exist",
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    assert_eq!(std::fs::read_to_string(dir.join("net.loss.csv")).unwrap(), csv);
+    std::fs::remove_dir_all(&dir).ok();
+}

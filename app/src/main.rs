@@ -1,6 +1,7 @@
 //! `craneplan` — command line of the timber-crane motion-planning workbench.
 
 mod cli;
+mod plots;
 
 use clap::Parser;
 use std::process::ExitCode;

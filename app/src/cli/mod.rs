@@ -8,6 +8,7 @@ mod output;
 mod plan;
 mod planners;
 mod scenario;
+mod train;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -70,6 +71,9 @@ enum Command {
     /// Plan a motion with an expert planner (VP-STO or iLQR-MPC), validate it densely and
     /// write the trajectory JSON.
     Plan(plan::PlanArgs),
+    /// Train a policy network on training shards; writes the model, a loss CSV and a loss
+    /// plot, and checkpoints every epoch (continue with --resume).
+    Train(train::TrainArgs),
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -107,6 +111,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Dynamics { q, qd, u } => dynamics::dynamics(&ctx, &q, qd.as_deref(), u.as_deref()),
         Command::Check { scenario, q, qa } => scenario::check(&ctx, &scenario, q.as_deref(), qa.as_deref()),
         Command::Plan(args) => plan::plan(&ctx, &args),
+        Command::Train(args) => train::train_command(&ctx, &args),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }
