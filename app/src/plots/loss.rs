@@ -51,7 +51,8 @@ fn draw(path: &Path, history: &[EpochStats], title: &str) -> Result<()> {
         .y_label_formatter(&|y| format!("{y:.0e}"))
         .draw()
         .map_err(e)?;
-    let series: [(&str, RGBColor, fn(&EpochStats) -> f64); 2] = [
+    type Series = (&'static str, RGBColor, fn(&EpochStats) -> f64);
+    let series: [Series; 2] = [
         ("train", RGBColor(31, 119, 180), |s| s.train_loss),
         ("validation", RGBColor(214, 39, 40), |s| s.val_loss),
     ];

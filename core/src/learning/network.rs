@@ -236,7 +236,7 @@ impl Network {
     /// If the slice lengths are not whole rows of the same count.
     pub fn predict_batch(&self, inputs: &[f32], outputs: &mut [f32], ws: &mut Workspace) {
         let (ni, no) = (self.inputs(), self.outputs());
-        assert!(inputs.len() % ni == 0 && outputs.len() % no == 0, "whole rows");
+        assert!(inputs.len().is_multiple_of(ni) && outputs.len().is_multiple_of(no), "whole rows");
         assert_eq!(inputs.len() / ni, outputs.len() / no, "as many output rows as input rows");
         for (x, y) in inputs.chunks_exact(ni).zip(outputs.chunks_exact_mut(no)) {
             self.predict(x, y, ws);

@@ -47,7 +47,7 @@ impl<'a> Samples<'a> {
                 "samples need at least one input and one target column (got {n_inputs} and {n_targets})"
             )));
         }
-        if inputs.len() % n_inputs != 0 || targets.len() % n_targets != 0 {
+        if !inputs.len().is_multiple_of(n_inputs) || !targets.len().is_multiple_of(n_targets) {
             return Err(DataError::BadShape(format!(
                 "{} input values are not whole rows of {n_inputs}, or {} target values not of {n_targets}",
                 inputs.len(),

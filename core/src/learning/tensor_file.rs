@@ -72,7 +72,7 @@ pub fn write(tensors: &[TensorEntry], metadata: &BTreeMap<String, String>) -> Ve
     // serde_json's map keeps keys sorted (or in insertion order with `preserve_order`);
     // both are fixed for fixed input, so the header text is deterministic.
     let mut json = serde_json::to_string(&serde_json::Value::Object(header)).expect("strings and numbers");
-    while json.len() % 8 != 0 {
+    while !json.len().is_multiple_of(8) {
         json.push(' ');
     }
     let mut out = Vec::with_capacity(8 + json.len() + offset);

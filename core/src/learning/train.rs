@@ -241,7 +241,7 @@ impl Checkpoint {
 
 /// Name of parameter tensor `k` (weights and biases alternate, input side first).
 fn param_name(k: usize) -> String {
-    format!("layers.{}.{}", k / 2, if k % 2 == 0 { "weight" } else { "bias" })
+    format!("layers.{}.{}", k / 2, if k.is_multiple_of(2) { "weight" } else { "bias" })
 }
 
 fn param_lens(arch: &Architecture) -> Vec<usize> {
