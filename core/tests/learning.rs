@@ -139,6 +139,11 @@ fn network_file_round_trip_is_exact_and_standard() {
     assert_eq!(meta["width"], "32");
     assert_eq!(meta["val_loss"], "0.25");
     assert_eq!(meta["train_seconds"], "1.5");
+    // What a policy checks after loading.
+    assert!(back.expect("via-point", 10, 40).is_ok());
+    assert!(back.expect("control", 10, 40).unwrap_err().to_string().contains("'via-point' network"));
+    let e = back.expect("via-point", 11, 40).unwrap_err().to_string();
+    assert!(e.contains("10 inputs") && e.contains("11 → 40"), "{e}");
     // Through a file.
     let dir = std::env::temp_dir().join(format!("craneplan-learning-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -82,6 +82,20 @@ impl Dense {
     }
 }
 
+impl Dense {
+    /// `apply` on `rows` samples stored row after row in `x` (`[rows, in]`) into `y`
+    /// (`[rows, out]`). Each weight row is used for all samples while it is in cache; the
+    /// sums are the same as `apply`'s, bit for bit.
+    fn apply_rows(&self, x: &[f32], y: &mut [f32], rows: usize, relu: bool) {
+        for (o, (row, &b)) in self.weight.chunks_exact(self.inputs).zip(&self.bias).enumerate() {
+            for s in 0..rows {
+                let v = dot(row, &x[s * self.inputs..(s + 1) * self.inputs]) + b;
+                y[s * self.outputs + o] = if relu { v.max(0.0) } else { v };
+            }
+        }
+    }
+}
+
 /// The layers of an MLP, acting on standardised values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mlp {
@@ -144,6 +158,35 @@ impl Mlp {
     pub(crate) fn input_buffer<'w>(&self, ws: &'w mut Workspace) -> &'w mut [f32] {
         ws.fit(&self.arch);
         &mut ws.a[..self.arch.inputs]
+    }
+
+    /// Input buffer for a block of `rows` samples (`[rows, inputs]`), for
+    /// [`Mlp::forward_block`].
+    pub(crate) fn block_input<'w>(&self, ws: &'w mut Workspace, rows: usize) -> &'w mut [f32] {
+        let n = rows * self.arch.width.max(self.arch.inputs).max(self.arch.outputs);
+        if ws.a.len() < n {
+            ws.a.resize(n, 0.0);
+            ws.b.resize(n, 0.0);
+        }
+        &mut ws.a[..rows * self.arch.inputs]
+    }
+
+    /// Forward pass of the `rows` samples in `ws`'s block input buffer into `y`
+    /// (`[rows, outputs]`); equal bit for bit to `rows` single-sample passes.
+    pub(crate) fn forward_block(&self, y: &mut [f32], rows: usize, ws: &mut Workspace) {
+        assert_eq!(y.len(), rows * self.arch.outputs, "network output length");
+        let last = self.dense.len() - 1;
+        let (mut cur, mut next) = (&mut ws.a, &mut ws.b);
+        let mut n = self.arch.inputs;
+        for (i, d) in self.dense.iter().enumerate() {
+            if i == last {
+                d.apply_rows(&cur[..rows * n], y, rows, false);
+            } else {
+                d.apply_rows(&cur[..rows * n], &mut next[..rows * d.outputs], rows, true);
+                n = d.outputs;
+                std::mem::swap(&mut cur, &mut next);
+            }
+        }
     }
 
     /// Forward pass of the sample already in `ws`'s input buffer.

@@ -89,6 +89,8 @@ pub enum NetworkError {
     WrongShape { what: String, found: Vec<usize>, expected: Vec<usize> },
     #[error("{name} holds {value} at index {index}: NaN or infinite {kind}")]
     NonFinite { name: String, index: usize, value: f32, kind: &'static str },
+    #[error("{0}")]
+    WrongUse(String),
     #[error("{name}: {cause}")]
     BadNormalization { name: &'static str, cause: StandardizerError },
 }
@@ -184,6 +186,25 @@ impl Network {
         &self.output_norm
     }
 
+    /// Check that this network is for `policy` with `inputs` → `outputs` values, as the
+    /// caller (a policy) needs; the error says what differs.
+    pub fn expect(&self, policy: &str, inputs: usize, outputs: usize) -> Result<(), NetworkError> {
+        if self.policy != policy {
+            return Err(NetworkError::WrongUse(format!(
+                "this is a '{}' network, not a '{policy}' one",
+                self.policy
+            )));
+        }
+        if (self.inputs(), self.outputs()) != (inputs, outputs) {
+            return Err(NetworkError::WrongUse(format!(
+                "the network maps {} inputs to {} outputs; this {policy} policy needs {inputs} → {outputs}",
+                self.inputs(),
+                self.outputs()
+            )));
+        }
+        Ok(())
+    }
+
     /// A workspace sized for this network.
     pub fn workspace(&self) -> Workspace {
         Workspace::new(self.architecture())
@@ -231,15 +252,28 @@ impl Network {
     }
 
     /// Predict many samples: `inputs` row-major `[n, inputs()]`, `outputs` `[n, outputs()]`.
+    /// Samples go through the layers in blocks (weights stay in cache); each result
+    /// equals [`Network::predict`] on that sample bit for bit.
     ///
     /// # Panics
     /// If the slice lengths are not whole rows of the same count.
     pub fn predict_batch(&self, inputs: &[f32], outputs: &mut [f32], ws: &mut Workspace) {
+        const BLOCK: usize = 16;
         let (ni, no) = (self.inputs(), self.outputs());
         assert!(inputs.len().is_multiple_of(ni) && outputs.len().is_multiple_of(no), "whole rows");
         assert_eq!(inputs.len() / ni, outputs.len() / no, "as many output rows as input rows");
-        for (x, y) in inputs.chunks_exact(ni).zip(outputs.chunks_exact_mut(no)) {
-            self.predict(x, y, ws);
+        for (x, y) in inputs.chunks(BLOCK * ni).zip(outputs.chunks_mut(BLOCK * no)) {
+            let rows = x.len() / ni;
+            let buf = self.mlp.block_input(ws, rows);
+            for (b, xr) in buf.chunks_exact_mut(ni).zip(x.chunks_exact(ni)) {
+                self.input_norm.standardize(xr, b);
+            }
+            self.mlp.forward_block(y, rows, ws);
+            for yr in y.chunks_exact_mut(no) {
+                for ((o, &m), &s) in yr.iter_mut().zip(self.output_norm.mean()).zip(self.output_norm.std()) {
+                    *o = *o * s + m;
+                }
+            }
         }
     }
 
