@@ -10,6 +10,7 @@ mod plan;
 mod planners;
 mod render;
 mod scenario;
+mod train;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -78,6 +79,9 @@ enum Command {
     Render(render::RenderArgs),
     /// Open the workbench (the default without a subcommand).
     Gui,
+    /// Train a policy network on training shards; writes the model, a loss CSV and a loss
+    /// plot, and checkpoints every epoch (continue with --resume).
+    Train(train::TrainArgs),
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -119,6 +123,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Generate(args) => generate::generate_cmd(&ctx, &args),
         Command::Render(args) => render::render(&ctx, &args),
         Command::Gui => gui(ctx),
+        Command::Train(args) => train::train_command(&ctx, &args),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }
