@@ -381,3 +381,75 @@ fn train_writes_model_loss_csv_and_plot_and_resumes() {
     assert_eq!(std::fs::read_to_string(dir.join("net.loss.csv")).unwrap(), csv);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The shipped networks plan out of the box and write the experts' JSON format; a broken
+/// network file is a clear error that leaves an existing output untouched.
+#[test]
+fn network_planners_use_the_shipped_models_and_reject_broken_files() {
+    let dir = std::env::temp_dir().join(format!("craneplan-netplan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (planner, has_u) in [("vpsto-net", false), ("oc-net", true)] {
+        let out = dir.join(format!("{planner}.json"));
+        let o = craneplan(&[
+            "plan",
+            "--scenario",
+            "none",
+            "--goal-xyz",
+            "3,5,1.5",
+            "--planner",
+            planner,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{planner}: {}", String::from_utf8_lossy(&o.stderr));
+        let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(doc["format"], "craneplan.trajectory/1");
+        assert_eq!(doc["planner"], planner);
+        assert!(doc["duration"].as_f64().unwrap() > 0.5, "{planner}: {}", doc["duration"]);
+        assert_eq!(doc["q"][0].as_array().unwrap().len(), 7);
+        assert_eq!(doc["u"].is_array(), has_u, "{planner}: controls only for the control net");
+        assert!(doc["validation"]["points"].as_u64().unwrap() >= 1000);
+        assert!(doc["settings"]["model"].as_str().unwrap().starts_with("shipped:"));
+    }
+    // Truncated network: one error line, the earlier output stays.
+    let good = std::fs::read(repo().join("assets/models/via-point-none.safetensors")).unwrap();
+    let broken = dir.join("broken.safetensors");
+    std::fs::write(&broken, &good[..good.len() / 2]).unwrap();
+    let out = dir.join("vpsto-net.json");
+    let before = std::fs::read(&out).unwrap();
+    fails_with(
+        &[
+            "plan",
+            "--scenario",
+            "none",
+            "--goal-xyz",
+            "3,5,1.5",
+            "--planner",
+            "vpsto-net",
+            "--model",
+            broken.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "broken.safetensors",
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    // A network of the other policy is refused with the reason.
+    fails_with(
+        &[
+            "plan",
+            "--scenario",
+            "none",
+            "--goal-xyz",
+            "3,5,1.5",
+            "--planner",
+            "vpsto-net",
+            "--model",
+            repo().join("assets/models/control-none.safetensors").to_str().unwrap(),
+        ],
+        "policy",
+    );
+    // No shipped net for a scenario: say what to do.
+    fails_with(&["plan", "--scenario", "wall", "--goal-xyz", "3,5,1.5", "--planner", "oc-net"], "--model");
+    std::fs::remove_dir_all(&dir).ok();
+}

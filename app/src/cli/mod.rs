@@ -5,6 +5,7 @@ mod args;
 mod dynamics;
 mod generate;
 mod kinematics;
+mod models;
 mod output;
 mod plan;
 mod planners;

@@ -49,9 +49,13 @@ pub struct ProblemArgs {
 pub struct PlanArgs {
     #[command(flatten)]
     problem: ProblemArgs,
-    /// Expert planner.
+    /// Planner: an expert (vpsto, ilqr) or a network (vpsto-net, oc-net).
     #[arg(long, value_enum)]
     planner: PlannerKind,
+    /// Network file for vpsto-net / oc-net (from `craneplan train`); default: the shipped
+    /// network for the scenario (assets/models/).
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Random seed (planners are deterministic for a seed).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -66,6 +70,10 @@ pub enum PlannerKind {
     Vpsto,
     /// Augmented-Lagrangian iLQR run as MPC.
     Ilqr,
+    /// The via-point network (imitates VP-STO): one call, spline, time scaling.
+    VpstoNet,
+    /// The control network (imitates iLQR-MPC): one call per step with the dynamics.
+    OcNet,
 }
 
 impl PlannerKind {
@@ -73,6 +81,8 @@ impl PlannerKind {
         match self {
             PlannerKind::Vpsto => "vpsto",
             PlannerKind::Ilqr => "ilqr",
+            PlannerKind::VpstoNet => "vpsto-net",
+            PlannerKind::OcNet => "oc-net",
         }
     }
 }
@@ -201,7 +211,7 @@ pub fn trajectory_json(planner: &str, p: &Problem, o: &PlanOutcome, v: &Validati
 
 pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
     let p = problem(g, &a.problem)?;
-    let outcome = super::planners::run(g, a.planner, &p, a.seed)?;
+    let outcome = super::planners::run(g, a.planner, &p, a.seed, a.model.as_deref())?;
     let mut checker = CollisionChecker::new(&g.model, &p.scenario.scene());
     let v = validate(&g.model, &mut checker, &outcome.trajectory, &p.goal_qa);
     let doc = trajectory_json(a.planner.name(), &p, &outcome, &v);

@@ -71,7 +71,7 @@ pub fn render(g: &Globals, a: &RenderArgs) -> Result<ExitCode> {
     let mut paths = Vec::new();
     let mut plan_summary = None;
     if let (Some(kind), Some(p)) = (a.planner, &problem) {
-        let outcome = super::planners::run(g, kind, p, a.seed)?;
+        let outcome = super::planners::run(g, kind, p, a.seed, None)?;
         let color = PATH_COLORS[kind as usize];
         paths.push(Path { points: gripper_path(m, &outcome.trajectory.q), color });
         plan_summary = Some(json!({

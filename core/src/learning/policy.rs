@@ -9,8 +9,8 @@
 //!   met or at a step cap.
 
 use super::features::{Policy, control_input, via_point_input, via_points_from_output};
-use super::network::Network;
 use super::mlp::Workspace;
+use super::network::Network;
 use crate::dynamics::{State, split_state, step};
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
 use crate::planners::Trajectory;
@@ -38,7 +38,12 @@ fn check(net: &Network, policy: Policy, obstacles: usize) -> Result<(), PolicyEr
     }
     let expected = policy.inputs(obstacles);
     if net.inputs() != expected {
-        return Err(PolicyError::WrongInputs { policy: policy.name(), found: net.inputs(), expected, obstacles });
+        return Err(PolicyError::WrongInputs {
+            policy: policy.name(),
+            found: net.inputs(),
+            expected,
+            obstacles,
+        });
     }
     if net.outputs() != policy.outputs() {
         return Err(PolicyError::WrongOutputs {
@@ -199,8 +204,9 @@ impl ControlPolicy {
             Horizon::Steps(n) => (n, None),
             Horizon::UntilGoal { tolerance, cap } => (cap, Some(tolerance)),
         };
-        let reached =
-            |data: &mut Data, x: &State| tolerance.is_some_and(|tol| tol.holds(&goal.measure(model, data, x)));
+        let reached = |data: &mut Data, x: &State| {
+            tolerance.is_some_and(|tol| tol.holds(&goal.measure(model, data, x)))
+        };
         let mut x = *x0;
         let (q, qd) = split_state(&x);
         let (mut qs, mut qds, mut us) = (vec![q], vec![qd], Vec::new());

@@ -35,7 +35,10 @@ pub struct GoalTolerance {
 impl GoalTolerance {
     /// Does a state at `d` from the goal count as arrived?
     pub fn holds(&self, d: &GoalDistance) -> bool {
-        d.position <= self.position && d.velocity <= self.velocity && d.energy <= self.energy && d.gripper <= self.gripper
+        d.position <= self.position
+            && d.velocity <= self.velocity
+            && d.energy <= self.energy
+            && d.gripper <= self.gripper
     }
 }
 

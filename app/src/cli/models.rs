@@ -1,0 +1,25 @@
+//! The networks shipped in `assets/models/` (manifest: `assets/models/manifest.json`),
+//! embedded in the binary so that `plan --planner vpsto-net|oc-net` and the workbench
+//! work without any file next to them.
+
+use craneplan::learning::features::Policy;
+
+/// `(file name, bytes)` of the shipped network for `policy` in scenario `kind`
+/// (`none`, `wall`, `trees`), if there is one.
+pub fn shipped(policy: Policy, kind: &str) -> Option<(&'static str, &'static [u8])> {
+    const MODELS: &[(Policy, &str, &str, &[u8])] = &[
+        (
+            Policy::ViaPoint,
+            "none",
+            "via-point-none.safetensors",
+            include_bytes!("../../../assets/models/via-point-none.safetensors"),
+        ),
+        (
+            Policy::Control,
+            "none",
+            "control-none.safetensors",
+            include_bytes!("../../../assets/models/control-none.safetensors"),
+        ),
+    ];
+    MODELS.iter().find(|(p, k, _, _)| *p == policy && *k == kind).map(|&(_, _, name, bytes)| (name, bytes))
+}
