@@ -417,38 +417,19 @@ fn network_planners_use_the_shipped_models_and_reject_broken_files() {
     std::fs::write(&broken, &good[..good.len() / 2]).unwrap();
     let out = dir.join("vpsto-net.json");
     let before = std::fs::read(&out).unwrap();
-    fails_with(
-        &[
-            "plan",
-            "--scenario",
-            "none",
-            "--goal-xyz",
-            "3,5,1.5",
-            "--planner",
-            "vpsto-net",
-            "--model",
-            broken.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        "broken.safetensors",
-    );
+    let net_plan = |model: &str, out: Option<&str>| {
+        let mut a = vec!["plan", "--scenario", "none", "--goal-xyz", "3,5,1.5", "--planner", "vpsto-net"];
+        a.extend(["--model", model]);
+        a.extend(out.map(|o| ["--out", o]).into_iter().flatten());
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let args = net_plan(broken.to_str().unwrap(), Some(out.to_str().unwrap()));
+    fails_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), "broken.safetensors");
     assert_eq!(std::fs::read(&out).unwrap(), before);
     // A network of the other policy is refused with the reason.
-    fails_with(
-        &[
-            "plan",
-            "--scenario",
-            "none",
-            "--goal-xyz",
-            "3,5,1.5",
-            "--planner",
-            "vpsto-net",
-            "--model",
-            repo().join("assets/models/control-none.safetensors").to_str().unwrap(),
-        ],
-        "policy",
-    );
+    let other = repo().join("assets/models/control-none.safetensors");
+    let args = net_plan(other.to_str().unwrap(), None);
+    fails_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), "policy");
     // No shipped net for a scenario: say what to do.
     fails_with(&["plan", "--scenario", "wall", "--goal-xyz", "3,5,1.5", "--planner", "oc-net"], "--model");
     std::fs::remove_dir_all(&dir).ok();

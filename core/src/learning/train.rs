@@ -432,18 +432,15 @@ pub fn train(
         for h in &mut history {
             h.epochs = config.epochs;
         }
-        let info = TrainingInfo {
-            epochs: epoch,
-            seed: config.seed,
-            optimizer: config.optimizer.name().to_string(),
-            learning_rate: config.learning_rate,
-            batch_size: config.batch_size,
-            train_samples: n_train,
-            val_samples: n_val,
+        let info = training_info(
+            config,
+            epoch,
+            n_train,
+            n_val,
             train_loss,
             val_loss,
-            train_seconds: seconds_before + started.elapsed().as_secs_f64(),
-        };
+            seconds_before + started.elapsed().as_secs_f64(),
+        );
         let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?;
         let checkpoint = Checkpoint {
             network,
@@ -458,20 +455,34 @@ pub fn train(
     }
     seconds_before += started.elapsed().as_secs_f64();
     let last = history.last().copied().ok_or_else(|| TrainError::BadConfig("no epoch trained".into()))?;
-    let info = TrainingInfo {
-        epochs: history.len(),
+    let info =
+        training_info(config, history.len(), n_train, n_val, last.train_loss, last.val_loss, seconds_before);
+    let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?;
+    Ok(Trained { network, history })
+}
+
+/// The metadata of a network trained with `config` so far.
+fn training_info(
+    config: &TrainConfig,
+    epochs: usize,
+    train_samples: usize,
+    val_samples: usize,
+    train_loss: f64,
+    val_loss: f64,
+    train_seconds: f64,
+) -> TrainingInfo {
+    TrainingInfo {
+        epochs,
         seed: config.seed,
         optimizer: config.optimizer.name().to_string(),
         learning_rate: config.learning_rate,
         batch_size: config.batch_size,
-        train_samples: n_train,
-        val_samples: n_val,
-        train_loss: last.train_loss,
-        val_loss: last.val_loss,
-        train_seconds: seconds_before,
-    };
-    let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?;
-    Ok(Trained { network, history })
+        train_samples,
+        val_samples,
+        train_loss,
+        val_loss,
+        train_seconds,
+    }
 }
 
 fn check_resumable(
