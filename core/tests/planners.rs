@@ -122,3 +122,43 @@ fn validation_catches_a_collision_between_coarse_samples() {
     forward_kinematics(&model, &mut data, &q1);
     assert!((report.goal_error - (p0 - gripper_position(&model, &data)).norm()).abs() < 1e-9);
 }
+
+/// Cancelling from the progress callback stops both planners within a generation / step,
+/// with `stop.key = "cancelled"`; progress fractions rise within [0, 1].
+#[test]
+fn planners_report_progress_and_stop_when_cancelled() {
+    use craneplan::planners::RunControl;
+    use craneplan::planners::ilqr::{MpcSettings, plan_mpc_with};
+    use craneplan::planners::vpsto::{VpstoSettings, plan_with};
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let model = craneplan::Model::default_crane();
+    let scene = craneplan::scene::Scene::truck_only();
+    let goal = craneplan::planners::goals::GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let start = model.start_qa;
+
+    let cancel = AtomicBool::new(false);
+    let seen = Mutex::new(Vec::new());
+    let progress = |f: f64| {
+        seen.lock().unwrap().push(f);
+        if f >= 0.2 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let control = RunControl { cancel: Some(&cancel), progress: Some(&progress) };
+    let checker = craneplan::collision::CollisionChecker::new(&model, &scene);
+    let r = plan_with(&model, &checker, &start, &goal, &VpstoSettings::default(), &control);
+    assert_eq!(r.stop.key, "cancelled", "{:?}", r.stop);
+    // 20 % of the 200-generation budget (100 + 4 refinements × 25), plus the one running.
+    assert!(r.iterations <= 42, "stopped late: {} generations", r.iterations);
+    let f = seen.lock().unwrap().clone();
+    assert!(f.windows(2).all(|w| w[1] >= w[0]) && f.iter().all(|v| (0.0..=1.0).contains(v)), "{f:?}");
+
+    cancel.store(false, Ordering::Relaxed);
+    seen.lock().unwrap().clear();
+    let x0 = craneplan::dynamics::state_at_rest(&model.start_configuration());
+    let r = plan_mpc_with(&model, &scene, &x0, &goal, &MpcSettings::default(), &control);
+    assert_eq!(r.stop.key, "cancelled", "{:?}", r.stop);
+    assert!(!r.success && r.steps > 0 && r.steps <= 31, "{} steps", r.steps);
+    assert_eq!(r.trajectory.len(), r.steps + 1);
+}

@@ -1,6 +1,6 @@
-//! Planners off the UI thread. Core's planners take no progress callback or cancel flag,
-//! so progress is the elapsed time and cancel detaches the worker: the UI stops waiting
-//! at once and the thread's late result is dropped.
+//! Planners off the UI thread, with core's progress callback and cancel flag
+//! ([`RunControl`]): Cancel stops the planner within one CMA-ES generation or MPC step,
+//! and the UI stops waiting at once (a late result is dropped).
 
 use super::state::{PlanResult, Planner};
 use crate::render::scene::gripper_path;
@@ -9,12 +9,13 @@ use craneplan::collision::CollisionChecker;
 use craneplan::dynamics::state_at_rest;
 use craneplan::kinematics::hanging_configuration;
 use craneplan::model::ActuatedVector;
-use craneplan::planners::ilqr::mpc::{MpcSettings, plan_mpc_from};
+use craneplan::planners::RunControl;
+use craneplan::planners::ilqr::mpc::{MpcSettings, plan_mpc_with};
 use craneplan::planners::validation::validate;
 use craneplan::planners::vpsto::{self, VpstoSettings};
 use craneplan::scene::Scenario;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::time::{Duration, Instant};
 
@@ -34,6 +35,8 @@ pub struct Job {
     pub planner: Planner,
     started: Instant,
     cancelled: Arc<AtomicBool>,
+    /// Progress fraction as `f64` bits.
+    progress: Arc<AtomicU64>,
     result: Receiver<Result<PlanResult, String>>,
 }
 
@@ -41,11 +44,14 @@ impl Job {
     pub fn spawn(request: PlanRequest, repaint: impl Fn() + Send + 'static) -> Job {
         let (tx, rx) = channel();
         let cancelled = Arc::new(AtomicBool::new(false));
-        let flag = cancelled.clone();
+        let progress = Arc::new(AtomicU64::new(0));
+        let (flag, fraction) = (cancelled.clone(), progress.clone());
         let planner = request.planner;
         let spawned =
             std::thread::Builder::new().name(format!("planner-{}", planner.label())).spawn(move || {
-                let result = run(&request);
+                let report = |f: f64| fraction.store(f.to_bits(), Ordering::Relaxed);
+                let control = RunControl { cancel: Some(&flag), progress: Some(&report) };
+                let result = run(&request, &control);
                 if !flag.load(Ordering::Relaxed) {
                     tx.send(result).ok();
                     repaint();
@@ -54,7 +60,12 @@ impl Job {
         if let Err(e) = spawned {
             eprintln!("cannot start the planner thread: {e}");
         }
-        Job { planner, started: Instant::now(), cancelled, result: rx }
+        Job { planner, started: Instant::now(), cancelled, progress, result: rx }
+    }
+
+    /// The planner's own estimate of how far it is, in [0, 1].
+    pub fn progress(&self) -> f64 {
+        f64::from_bits(self.progress.load(Ordering::Relaxed))
     }
 
     pub fn elapsed(&self) -> Duration {
@@ -81,18 +92,19 @@ impl Job {
 }
 
 /// One planner run with default settings (thesis Tables 4.2 / 4.3), as `craneplan plan`.
-pub fn run(r: &PlanRequest) -> Result<PlanResult, String> {
+pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
     let scene = r.scenario.scene();
     let (trajectory, compute, stop) = match r.planner {
         Planner::Vpsto => {
             let checker = CollisionChecker::new(m, &scene);
-            let res = vpsto::plan(m, &checker, &r.start_qa, &r.goal_qa, &VpstoSettings::default());
+            let res =
+                vpsto::plan_with(m, &checker, &r.start_qa, &r.goal_qa, &VpstoSettings::default(), control);
             (res.trajectory, res.compute_time_s, res.stop)
         }
         Planner::Ilqr => {
             let x0 = state_at_rest(&hanging_configuration(m, &r.start_qa));
-            let res = plan_mpc_from(m, &scene, &x0, &r.goal_qa, &MpcSettings::default());
+            let res = plan_mpc_with(m, &scene, &x0, &r.goal_qa, &MpcSettings::default(), control);
             (res.trajectory, res.compute_time_s, res.stop)
         }
     };

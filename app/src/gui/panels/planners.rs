@@ -9,6 +9,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
         let (label, elapsed) = (job.planner.label(), job.elapsed().as_secs_f64());
         ui.horizontal(|ui| {
             ui.spinner();
+            ui.add(egui::ProgressBar::new(job.progress() as f32).desired_width(120.0).show_percentage());
             ui.label(format!("{label} planning... {elapsed:.1} s"));
             if ui.button("Cancel").clicked() {
                 state.cancel_plan();

@@ -13,7 +13,9 @@ pub mod al_ilqr;
 pub mod constraints;
 pub mod guess;
 pub mod mpc;
-pub use mpc::{GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from};
+pub use mpc::{
+    GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from, plan_mpc_with,
+};
 
 pub use al_ilqr::{AlIlqr, CostWeights, IlqrSettings, SolveReport};
 pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};

@@ -15,7 +15,7 @@ use super::guess::lift_swing_guess;
 use crate::dynamics::{State, grapple_energy, split_state, state_at_rest, step};
 use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
 use crate::model::{ActuatedVector, Data, Model, NA};
-use crate::planners::{StopReason, Trajectory};
+use crate::planners::{RunControl, StopReason, Trajectory};
 use crate::scene::Scene;
 use std::time::Instant;
 
@@ -172,6 +172,19 @@ pub fn plan_mpc_from(
     goal_qa: &ActuatedVector,
     settings: &MpcSettings,
 ) -> MpcReport {
+    plan_mpc_with(model, scene, x0, goal_qa, settings, &RunControl::default())
+}
+
+/// [`plan_mpc_from`] with a cancel flag (polled every step; a cancelled run returns the
+/// steps applied so far, `stop.key = "cancelled"`) and progress (steps / step cap).
+pub fn plan_mpc_with(
+    model: &Model,
+    scene: &Scene,
+    x0: &State,
+    goal_qa: &ActuatedVector,
+    settings: &MpcSettings,
+    control: &RunControl,
+) -> MpcReport {
     let t0 = Instant::now();
     let n = settings.ilqr.horizon;
     let mut solver = AlIlqr::new(model, scene, goal_qa, settings.ilqr);
@@ -230,7 +243,13 @@ pub fn plan_mpc_from(
     };
     let mut plan_done = plan_reaches_goal(&solver, &mut data);
     let mut steps = 0;
+    let mut cancelled = false;
     while !reached(m) && steps < settings.step_cap {
+        if control.cancelled() {
+            cancelled = true;
+            break;
+        }
+        control.report(steps as f64 / settings.step_cap as f64);
         if steps > 0 && !plan_done && steps % settings.resolve_every.max(1) == 0 {
             let r = solver.solve_with(settings.resolve_iterations, 1);
             iterations += r.iterations;
@@ -261,7 +280,9 @@ pub fn plan_mpc_from(
         m = measure(&mut data, &x);
     }
     let success = reached(m);
-    let stop = if success {
+    let stop = if cancelled {
+        RunControl::cancelled_reason(format!("cancelled after {steps} steps"))
+    } else if success {
         StopReason { key: "goal_reached", detail: format!("within tolerance after {steps} steps") }
     } else {
         StopReason {

@@ -19,7 +19,7 @@ pub mod mirror;
 use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
 use crate::planners::validation::{Validation, validate};
-use crate::planners::{StopReason, Trajectory};
+use crate::planners::{RunControl, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, MinAccelerationPrior, Spline, SplineBasis, crane_trajectory};
 use cmaes::{Cmaes, CmaesOptions};
 use nalgebra::{DMatrix, DMatrixView};
@@ -484,6 +484,20 @@ pub fn plan(
     goal: &ActuatedVector,
     settings: &VpstoSettings,
 ) -> VpstoResult {
+    plan_with(model, checker, start, goal, settings, &RunControl::default())
+}
+
+/// [`plan`] with a cancel flag (polled every generation: the best plan so far is
+/// returned with `stop.key = "cancelled"`) and progress (generations done over the
+/// generation budget of one search with its refinements).
+pub fn plan_with(
+    model: &Model,
+    checker: &CollisionChecker,
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    settings: &VpstoSettings,
+    control: &RunControl,
+) -> VpstoResult {
     let t0 = std::time::Instant::now();
     let hanging = HangingOffset::new(model);
     let limits = &model.limits;
@@ -504,7 +518,8 @@ pub fn plan(
     for attempt in 0..=settings.restarts {
         attempts += 1;
         let seed = settings.seed.wrapping_add(1_000_003 * attempt as u64);
-        let a = search_and_refine(model, checker, &space, &x0, start, goal, settings, &hanging, seed);
+        let a =
+            search_and_refine(model, checker, &space, &x0, start, goal, settings, &hanging, seed, control);
         iterations += a.iterations;
         let trajectory = crane_trajectory(&space.spline(&a.x), a.duration, settings.dt, &hanging);
         let validation = validate(model, &mut checker.clone(), &trajectory, goal);
@@ -516,7 +531,7 @@ pub fn plan(
         if better {
             best = Some((a, trajectory, validation));
         }
-        if free {
+        if free || control.cancelled() {
             break;
         }
     }
@@ -562,11 +577,31 @@ fn search_and_refine(
     settings: &VpstoSettings,
     hanging: &HangingOffset,
     seed: u64,
+    control: &RunControl,
 ) -> Attempt {
-    let (mut xb, mut fb, mut iterations, mut stop) =
-        search(model, checker, space, x0, settings, hanging, settings.sigma0, settings.max_iterations, seed);
+    let budget = (settings.max_iterations + settings.refine_rounds * settings.refine_iterations).max(1);
+    let done = std::cell::Cell::new(0usize);
+    let progress = |it: usize| control.report((done.get() + it) as f64 / budget as f64);
+    let search_control = RunControl { cancel: control.cancel, progress: None };
+    let (mut xb, mut fb, mut iterations, mut stop) = search(
+        model,
+        checker,
+        space,
+        x0,
+        settings,
+        hanging,
+        settings.sigma0,
+        settings.max_iterations,
+        seed,
+        &search_control,
+        &progress,
+    );
+    done.set(iterations);
     let mut phases = space.basis.phases.clone();
     for round in 0..settings.refine_rounds {
+        if control.cancelled() {
+            break;
+        }
         let spline = space.spline(&xb);
         let extra = colliding_phases(model, checker, &spline, hanging, 1000);
         if extra.is_empty() {
@@ -594,7 +629,10 @@ fn search_and_refine(
             settings.sigma0 * 0.2,
             settings.refine_iterations,
             seed + 1 + round as u64,
+            &search_control,
+            &progress,
         );
+        done.set(done.get() + it);
         xb = x;
         fb = f;
         iterations += it;
@@ -647,6 +685,8 @@ fn search(
     sigma0: f64,
     max_iterations: usize,
     seed: u64,
+    control: &RunControl,
+    generation_done: &dyn Fn(usize),
 ) -> (Vec<f64>, f64, usize, StopReason) {
     let options = CmaesOptions {
         popsize: Some(settings.population),
@@ -675,6 +715,10 @@ fn search(
         if let Some(s) = es.stop() {
             break s;
         }
+        if control.cancelled() {
+            break RunControl::cancelled_reason(format!("cancelled after {} generations", es.generation()));
+        }
+        generation_done(es.generation());
         let pop = es.ask().to_vec();
         eval_population(space, &pop, &mut values, settings.parallel, &mut ro, &cost);
         es.tell(&values);
