@@ -6,10 +6,10 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     ui.heading("Planners");
     let ctx = ui.ctx().clone();
     if let Some(job) = &state.job {
-        let (label, elapsed) = (job.planner.label(), job.elapsed().as_secs_f64());
+        let (label, elapsed, progress) = (job.planner.label(), job.elapsed().as_secs_f64(), job.progress());
         ui.horizontal(|ui| {
             ui.spinner();
-            ui.add(egui::ProgressBar::new(job.progress() as f32).desired_width(120.0).show_percentage());
+            ui.add(egui::ProgressBar::new(progress as f32).desired_width(120.0).show_percentage());
             ui.label(format!("{label} planning... {elapsed:.1} s"));
             if ui.button("Cancel").clicked() {
                 state.cancel_plan();
