@@ -4,6 +4,8 @@
 //! (no obstacle: 21 inputs), 3×512 (wall: 22), 5 outputs; and, with the argument `train`, training throughput of the 1×128
 //! via-point net on 16 200 + 1 800 synthetic samples for 25 epochs (the target).
 //!
+//! Also the two policies end to end with the shipped networks (`policy/…`).
+//!
 //! Run: `cargo bench -p craneplan --bench learning` (add `-- train` for training only).
 
 use craneplan::learning::train::{CandleNetwork, Silent};
@@ -63,6 +65,37 @@ fn inference(c: &mut Criterion) {
     }
 }
 
+/// What the targets time: one full via-point-net trajectory (inference, spline,
+/// exact time scaling) and one control-net step (inference + the dynamics step (4.10)),
+/// with the shipped networks of the `none` scenario.
+fn policies(c: &mut Criterion) {
+    use craneplan::dynamics::{state_at_rest, step};
+    use craneplan::learning::policy::{ControlPolicy, ViaPointPolicy};
+    use craneplan::model::{ActuatedVector, Data};
+    let model = craneplan::Model::default_crane();
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/models/");
+    let vp = Network::load(format!("{models}via-point-none.safetensors").as_ref()).unwrap();
+    let oc = Network::load(format!("{models}control-none.safetensors").as_ref()).unwrap();
+    let mut vp = ViaPointPolicy::new(&model, vp, 0).unwrap();
+    let mut oc = ControlPolicy::new(oc, 0).unwrap();
+    let start = model.start_qa;
+    let goal = ActuatedVector::from([0.9, 0.2, 0.7, 2.0, 0.0]);
+    let mut g = c.benchmark_group("policy");
+    g.bench_function("via-point trajectory (net + spline + time scaling)", |b| {
+        b.iter(|| black_box(vp.via_points(black_box(&start), &goal, &[]).unwrap().2))
+    });
+    let x0 = state_at_rest(&model.start_configuration());
+    let goal_q = craneplan::kinematics::hanging_configuration(&model, &goal);
+    let mut data = Data::new(&model);
+    g.bench_function("control step (net + dynamics step)", |b| {
+        b.iter(|| {
+            let u = oc.control(black_box(&x0), &goal_q, &[]).unwrap();
+            black_box(step(&model, &mut data, &x0, &u))
+        })
+    });
+    g.finish();
+}
+
 fn training_throughput() {
     let (ni, no, n) = (10, 40, 18_000);
     let (x, y) = data(n, ni, no, 3);
@@ -91,5 +124,6 @@ fn main() {
     }
     let mut c = Criterion::default().configure_from_args();
     inference(&mut c);
+    policies(&mut c);
     c.final_summary();
 }
