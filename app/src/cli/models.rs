@@ -15,6 +15,12 @@ pub fn shipped(policy: Policy, kind: &str) -> Option<(&'static str, &'static [u8
             include_bytes!("../../../assets/models/via-point-none.safetensors"),
         ),
         (
+            Policy::ViaPoint,
+            "wall",
+            "via-point-wall.safetensors",
+            include_bytes!("../../../assets/models/via-point-wall.safetensors"),
+        ),
+        (
             Policy::Control,
             "none",
             "control-none.safetensors",
