@@ -133,3 +133,12 @@ fn unreachable_goal_is_explained_in_place() {
     let p = h.state().state.goal.problem.clone().expect("unreachable");
     assert!(p.contains("unreachable"), "{p}");
 }
+
+/// The shipped defaults open with a solved, valid goal: the ghost crane is there and the
+/// planners can run without any edit.
+#[test]
+fn defaults_open_with_a_valid_goal() {
+    let s = craneplan_app::gui::state::State::new(std::sync::Arc::new(Model::default_crane()));
+    assert!(s.goal_valid(), "default goal: {:?}", s.goal.problem);
+    assert!(s.goal.qa.is_some());
+}

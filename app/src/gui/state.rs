@@ -148,6 +148,12 @@ impl State {
             Err(e) => self.status = e.to_string(),
         }
         self.obstacles_changed();
+        // A gripper-position goal not solved yet (the shipped defaults): solve it now, so
+        // that the workbench opens with its ghost crane and the planners enabled.
+        if self.goal.qa.is_none() && self.goal.problem.is_none() && self.goal.input == GoalInput::Position {
+            let target = self.goal.target;
+            self.set_goal_target(target);
+        }
     }
 
     pub fn scenario(&self) -> Scenario {
