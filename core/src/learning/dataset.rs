@@ -212,20 +212,21 @@ impl DatasetSpec {
 
     /// The scenario of problem `k` (wall height in turn over the six training heights;
     /// tree layout `k / per_layout`).
-    pub fn scenario_of(&self, k: usize) -> Scenario {
+    pub fn scenario_of(&self, model: &Model, k: usize) -> Scenario {
         match self.scenario {
             ScenarioKind::None => Scenario::none(),
             ScenarioKind::Wall => Scenario::wall(WALL_TRAINING_HEIGHTS[k % WALL_TRAINING_HEIGHTS.len()]),
-            ScenarioKind::Trees => {
-                Scenario::trees(tree_layout(mix(self.seed, LAYOUT_STREAM, (k / self.per_layout) as u64)))
-            }
+            ScenarioKind::Trees => Scenario::trees(tree_layout(
+                model,
+                mix(self.seed, LAYOUT_STREAM, (k / self.per_layout) as u64),
+            )),
         }
     }
 
     /// Problem `k`: its scenario and a goal sampled uniformly (with rejection) from the
     /// valid goals of that scene; `None` when no valid goal was found.
     pub fn problem(&self, model: &Model, k: usize) -> Option<Problem> {
-        let scenario = self.scenario_of(k);
+        let scenario = self.scenario_of(model, k);
         let mut sampler = GoalSampler::new(model, &scenario.scene(), mix(self.seed, GOAL_STREAM, k as u64));
         let goal = sampler.sample().ok()?;
         Some(Problem { index: k, scenario, goal })
@@ -251,7 +252,7 @@ impl DatasetSpec {
 
 /// A valid two-tree layout (uniform in the tree area, rejected while it overlaps the truck
 /// or the trees overlap each other), seeded.
-pub fn tree_layout(seed: u64) -> [[f64; 2]; TREE_COUNT] {
+pub fn tree_layout(model: &Model, seed: u64) -> [[f64; 2]; TREE_COUNT] {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     loop {
         let p: [[f64; 2]; TREE_COUNT] = std::array::from_fn(|_| {
@@ -260,7 +261,7 @@ pub fn tree_layout(seed: u64) -> [[f64; 2]; TREE_COUNT] {
                 rng.random_range(TREE_AREA_Y[0]..=TREE_AREA_Y[1]),
             ]
         });
-        if Scenario::trees(p).validate(&Model::default_crane()).is_ok() {
+        if Scenario::trees(p).validate(model).is_ok() {
             return p;
         }
     }

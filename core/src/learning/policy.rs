@@ -102,14 +102,13 @@ impl ViaPointPolicy {
         goal: &ActuatedVector,
         obstacles: &[f64],
     ) -> Result<(Spline, Vec<ActuatedVector>, f64), PolicyError> {
-        let input: Vec<f64> = via_point_input(start, goal, obstacles).iter().map(|&v| v as f64).collect();
-        let mut out = vec![0.0; self.net.outputs()];
-        self.net.predict_f64(&input, &mut out, &mut self.ws);
+        let input = via_point_input(start, goal, obstacles);
+        let mut out = vec![0.0f32; self.net.outputs()];
+        self.net.predict(&input, &mut out, &mut self.ws);
         if out.iter().any(|v| !v.is_finite()) {
             return Err(PolicyError::NonFinite);
         }
-        let out32: Vec<f32> = out.iter().map(|&v| v as f32).collect();
-        let via = via_points_from_output(&out32);
+        let via = via_points_from_output(&out);
         let via_rows: Vec<Vec<f64>> = via.iter().map(|v| v.iter().copied().collect()).collect();
         let spline = Spline::through(start.as_slice(), &via_rows, goal.as_slice());
         let t = spline.exact_min_duration(&self.v_max, &self.a_max);
@@ -179,13 +178,13 @@ impl ControlPolicy {
         goal_q: &crate::model::JointVector,
         obstacles: &[f64],
     ) -> Result<ActuatedVector, PolicyError> {
-        let input: Vec<f64> = control_input(x, goal_q, obstacles).iter().map(|&v| v as f64).collect();
-        let mut out = [0.0; NA];
-        self.net.predict_f64(&input, &mut out, &mut self.ws);
+        let input = control_input(x, goal_q, obstacles);
+        let mut out = [0.0f32; NA];
+        self.net.predict(&input, &mut out, &mut self.ws);
         if out.iter().any(|v| !v.is_finite()) {
             return Err(PolicyError::NonFinite);
         }
-        Ok(ActuatedVector::from(out))
+        Ok(ActuatedVector::from_fn(|i, _| f64::from(out[i])))
     }
 
     /// Roll the policy out from `x0` towards the actuated goal `goal_qa`.
