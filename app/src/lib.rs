@@ -2,4 +2,6 @@
 //! workbench, so that tests can drive both.
 
 pub mod gui;
+pub mod models;
+pub mod planning;
 pub mod render;

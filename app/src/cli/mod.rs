@@ -5,7 +5,6 @@ mod args;
 mod dynamics;
 mod generate;
 mod kinematics;
-mod models;
 mod output;
 mod plan;
 mod planners;

@@ -12,8 +12,8 @@ use craneplan::kinematics::ik::solve_gripper_position;
 use craneplan::model::{ActuatedVector, Data};
 use craneplan::planners::goals::check_goal;
 use craneplan::planners::validation::{Validation, validate};
-use craneplan::planners::{StopReason, Trajectory};
 use craneplan::scene::{Obstacles, Scenario};
+use craneplan_app::planning::{PlanOutcome, PlannerKind, Problem};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -62,45 +62,6 @@ pub struct PlanArgs {
     /// Write the trajectory JSON here (replaced atomically); otherwise print a summary.
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PlannerKind {
-    /// Stochastic via-point optimisation with CMA-ES.
-    Vpsto,
-    /// Augmented-Lagrangian iLQR run as MPC.
-    Ilqr,
-    /// The via-point network (imitates VP-STO): one call, spline, time scaling.
-    VpstoNet,
-    /// The control network (imitates iLQR-MPC): one call per step with the dynamics.
-    OcNet,
-}
-
-impl PlannerKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            PlannerKind::Vpsto => "vpsto",
-            PlannerKind::Ilqr => "ilqr",
-            PlannerKind::VpstoNet => "vpsto-net",
-            PlannerKind::OcNet => "oc-net",
-        }
-    }
-}
-
-/// A fully specified, validated planning problem.
-pub struct Problem {
-    pub scenario: Scenario,
-    pub start_qa: ActuatedVector,
-    pub goal_qa: ActuatedVector,
-    pub goal_gripper: Vector3<f64>,
-}
-
-/// What a planner hands back to be written.
-pub struct PlanOutcome {
-    pub settings: Value,
-    pub trajectory: Trajectory,
-    pub compute_time_s: f64,
-    pub stop: StopReason,
 }
 
 /// The scenario of `a` with its command-line overrides applied, validated.

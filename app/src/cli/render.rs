@@ -3,10 +3,11 @@
 
 use super::Globals;
 use super::output::write_atomic;
-use super::plan::{PlannerKind, ProblemArgs, optional_problem};
+use super::plan::{ProblemArgs, optional_problem};
 use super::print_json;
 use anyhow::{Context, Result, bail};
 use craneplan::kinematics::hanging_configuration;
+use craneplan_app::planning::PlannerKind;
 use craneplan_app::render::offscreen::{Offscreen, encode_png};
 use craneplan_app::render::scene::{self, PATH_COLORS, gripper_path};
 use craneplan_app::render::{Camera, Path, SceneSpec, ViewPreset};

@@ -3,17 +3,12 @@
 //! and the UI stops waiting at once (a late result is dropped).
 
 use super::state::{PlanResult, Planner};
+use crate::planning::{self, NetworkChoice, Problem};
 use crate::render::scene::gripper_path;
 use craneplan::Model;
 use craneplan::collision::CollisionChecker;
-use craneplan::dynamics::state_at_rest;
-use craneplan::kinematics::hanging_configuration;
-use craneplan::model::ActuatedVector;
 use craneplan::planners::RunControl;
-use craneplan::planners::ilqr::mpc::{MpcSettings, plan_mpc_with};
 use craneplan::planners::validation::validate;
-use craneplan::planners::vpsto::{self, VpstoSettings};
-use craneplan::scene::Scenario;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
@@ -23,9 +18,7 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Debug)]
 pub struct PlanRequest {
     pub model: Arc<Model>,
-    pub scenario: Scenario,
-    pub start_qa: ActuatedVector,
-    pub goal_qa: ActuatedVector,
+    pub problem: Problem,
     pub planner: Planner,
 }
 
@@ -94,25 +87,14 @@ impl Job {
 /// One planner run with default settings (thesis Tables 4.2 / 4.3), as `craneplan plan`.
 pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
-    let scene = r.scenario.scene();
-    let (trajectory, compute, stop) = match r.planner {
-        Planner::Vpsto => {
-            let checker = CollisionChecker::new(m, &scene);
-            let res =
-                vpsto::plan_with(m, &checker, &r.start_qa, &r.goal_qa, &VpstoSettings::default(), control);
-            (res.trajectory, res.compute_time_s, res.stop)
-        }
-        Planner::Ilqr => {
-            let x0 = state_at_rest(&hanging_configuration(m, &r.start_qa));
-            let res = plan_mpc_with(m, &scene, &x0, &r.goal_qa, &MpcSettings::default(), control);
-            (res.trajectory, res.compute_time_s, res.stop)
-        }
-    };
+    let outcome = planning::run(m, r.planner, &r.problem, 1, NetworkChoice::Shipped, control)
+        .map_err(|e| format!("{e:#}"))?;
+    let (trajectory, compute, stop) = (outcome.trajectory, outcome.compute_time_s, outcome.stop);
     if trajectory.is_empty() {
         return Err(format!("no trajectory ({}: {})", stop.key, stop.detail));
     }
-    let mut checker = CollisionChecker::new(m, &scene);
-    let v = validate(m, &mut checker, &trajectory, &r.goal_qa);
+    let mut checker = CollisionChecker::new(m, &r.problem.scenario.scene());
+    let v = validate(m, &mut checker, &trajectory, &r.problem.goal_qa);
     let summary = format!(
         "{:.2} s motion in {:.2} s, {}, goal error {:.3} m, stopped: {}",
         trajectory.duration(),

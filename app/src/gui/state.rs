@@ -2,6 +2,7 @@
 //! validation, planners); this file keeps the results and says what is invalid and why.
 
 use super::jobs::{Job, PlanRequest};
+use crate::planning::Problem;
 use crate::render::scene::PATH_COLORS;
 use crate::render::{Camera, Path, SceneSpec, ViewPreset};
 use craneplan::Model;
@@ -16,26 +17,12 @@ use craneplan::scene::{
 use nalgebra::Vector3;
 use std::sync::Arc;
 
-/// The expert planners the workbench offers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Planner {
-    Vpsto,
-    Ilqr,
-}
+/// The planners the workbench offers (one enum for CLI and GUI).
+pub use crate::planning::PlannerKind as Planner;
 
-impl Planner {
-    pub const ALL: [Planner; 2] = [Planner::Vpsto, Planner::Ilqr];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Planner::Vpsto => "VP-STO",
-            Planner::Ilqr => "iLQR-MPC",
-        }
-    }
-
-    pub fn color(self) -> [f32; 3] {
-        PATH_COLORS[self as usize]
-    }
+/// Colour of a planner's gripper path in the 3D view.
+pub fn planner_color(planner: Planner) -> [f32; 3] {
+    PATH_COLORS[planner as usize % PATH_COLORS.len()]
 }
 
 /// How the goal was given.
@@ -248,13 +235,13 @@ impl State {
             self.status = "no valid goal to plan to".into();
             return;
         };
-        let request = PlanRequest {
-            model: self.model.clone(),
+        let problem = Problem {
             scenario: self.scenario(),
             start_qa: self.start_qa,
             goal_qa,
-            planner,
+            goal_gripper: self.goal.reached.unwrap_or(self.goal.target),
         };
+        let request = PlanRequest { model: self.model.clone(), problem, planner };
         self.job = Some(Job::spawn(request, repaint));
         self.status = format!("{} running...", planner.label());
     }
@@ -294,7 +281,7 @@ impl State {
             paths: self
                 .results
                 .iter()
-                .map(|r| Path { points: r.path.clone(), color: r.planner.color() })
+                .map(|r| Path { points: r.path.clone(), color: planner_color(r.planner) })
                 .collect(),
             show_collision: self.show_collision,
             show_handles: true,

@@ -63,6 +63,17 @@ pub enum Obstacles {
     Trees { positions: Vec<[f64; 2]> },
 }
 
+impl Obstacles {
+    /// The obstacle family's name as in scenario files: `none`, `wall` or `trees`.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Obstacles::None => "none",
+            Obstacles::Wall { .. } => "wall",
+            Obstacles::Trees { .. } => "trees",
+        }
+    }
+}
+
 /// Why a scenario could not be read or is not valid.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {

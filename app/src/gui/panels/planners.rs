@@ -19,7 +19,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     } else {
         let ok = state.goal_valid();
         ui.horizontal(|ui| {
-            for planner in Planner::ALL {
+            for planner in Planner::EXPERTS {
                 let b = ui.add_enabled(ok, egui::Button::new(format!("Plan with {}", planner.label())));
                 if b.clicked() {
                     let c = ctx.clone();
@@ -33,7 +33,8 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     }
     for r in &state.results {
         ui.horizontal_wrapped(|ui| {
-            let [cr, cg, cb] = r.planner.color().map(|c| (c.powf(1.0 / 2.2) * 255.0) as u8);
+            let [cr, cg, cb] =
+                crate::gui::state::planner_color(r.planner).map(|c| (c.powf(1.0 / 2.2) * 255.0) as u8);
             ui.colored_label(egui::Color32::from_rgb(cr, cg, cb), "——");
             ui.label(format!("{}: {}", r.planner.label(), r.summary));
         });

@@ -12,19 +12,19 @@ pub fn shipped(policy: Policy, kind: &str) -> Option<(&'static str, &'static [u8
             Policy::ViaPoint,
             "none",
             "via-point-none.safetensors",
-            include_bytes!("../../../assets/models/via-point-none.safetensors"),
+            include_bytes!("../../assets/models/via-point-none.safetensors"),
         ),
         (
             Policy::ViaPoint,
             "wall",
             "via-point-wall.safetensors",
-            include_bytes!("../../../assets/models/via-point-wall.safetensors"),
+            include_bytes!("../../assets/models/via-point-wall.safetensors"),
         ),
         (
             Policy::Control,
             "none",
             "control-none.safetensors",
-            include_bytes!("../../../assets/models/control-none.safetensors"),
+            include_bytes!("../../assets/models/control-none.safetensors"),
         ),
     ];
     MODELS.iter().find(|(p, k, _, _)| *p == policy && *k == kind).map(|&(_, _, name, bytes)| (name, bytes))
