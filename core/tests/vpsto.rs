@@ -88,6 +88,25 @@ fn whitening_round_trips_and_rollout_matches_spline() {
     assert!((line[0][0] - 2.0 / 9.0).abs() < 1e-9);
 }
 
+/// The durations of a whole population (taken from knot values and the sampled extremes
+/// per segment) equal the closed form over the full K-phase basis of each candidate's own
+/// spline, including phases that fall exactly on knots (K = 100, N = 10: every 11th).
+#[test]
+fn population_durations_match_the_full_basis() {
+    let space = mirror::space();
+    let lambda = 37;
+    let pop: Vec<f64> = (0..lambda * space.dim()).map(|i| 1.5 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0)).collect();
+    let ro = space.rollout(&pop);
+    for c in 0..lambda {
+        let x = &pop[c * space.dim()..(c + 1) * space.dim()];
+        let expected = space.spline(x).min_duration(&space.basis, &space.v_max, &space.a_max);
+        let t = ro.duration(c, &space.v_max, &space.a_max);
+        assert!((t - expected).abs() < 1e-12 * expected, "candidate {c}: {t} vs {expected}");
+        assert_eq!(ro.violations(c, t, &space.v_max, &space.a_max), 0);
+        assert!(ro.violations(c, 0.9 * t, &space.v_max, &space.a_max) > 0);
+    }
+}
+
 /// The reference-mirror problem (issue 3), one seed, fewer generations than the benchmark.
 #[test]
 fn reference_mirror_reaches_reference_quality() {

@@ -37,44 +37,126 @@ pub struct ViaPointSpace {
     pub a_max: Vec<f64>,
     pub basis: SplineBasis,
     pub prior: MinAccelerationPrior,
-    /// Whitened bases `Φ_p L` (K × (N−2)) of position, phase velocity, phase acceleration.
+    /// Whitened bases `Φ L` of the position at the K phases (K × (N−2)) and, transposed,
+    /// of the phase velocity and acceleration at the N knots ((N−2) × N).
     w: [DMatrix<f64>; 3],
-    /// Constant parts (K × D): boundary knots plus the prior mean.
+    /// Their constant parts (K × D, N × D, N × D): boundary knots plus the prior mean.
     c: [DMatrix<f64>; 3],
+    segments: SegmentSamples,
 }
 
-/// Positions, phase velocities and phase accelerations at the K phases of a population
-/// (each K × (D·λ), column `k·D + j` = candidate k, joint j).
+/// Which evaluation phases lie on which spline segment: what the sampled extremes of a
+/// candidate's phase velocity and acceleration need (see [`Rollouts::duration`]).
+#[derive(Clone, Debug)]
+pub struct SegmentSamples {
+    /// Knot spacing in phase, `1/(N−1)`.
+    h: f64,
+    /// Per segment, the first and last phase index on it (inclusive); `None` if none.
+    ranges: Vec<Option<(usize, usize)>>,
+    /// Phase of each evaluation point relative to the start of its segment.
+    tau: Vec<f64>,
+}
+
+impl SegmentSamples {
+    fn new(n_knots: usize, phases: &[f64]) -> Self {
+        let segments = n_knots - 1;
+        let h = 1.0 / segments as f64;
+        let mut ranges: Vec<Option<(usize, usize)>> = vec![None; segments];
+        let mut tau = Vec::with_capacity(phases.len());
+        for (k, &s) in phases.iter().enumerate() {
+            // The segment `eval_scalar` uses for this phase.
+            let i = ((s.clamp(0.0, 1.0) * segments as f64).floor() as usize).min(segments - 1);
+            tau.push(s - i as f64 * h);
+            let r = ranges[i].get_or_insert((k, k));
+            assert!(r.1 + 1 >= k, "phases must be sorted");
+            r.1 = k;
+        }
+        SegmentSamples { h, ranges, tau }
+    }
+
+    /// Largest |q'| and |q''| over the evaluation phases of every column (candidate ×
+    /// joint) at once. `v` and `a` hold the knot phase velocities and accelerations knot by
+    /// knot (`v[i·cols + c]`). On a segment the acceleration is linear and the velocity
+    /// quadratic, `q'(τ) = v_i + a_i τ + (a_{i+1} − a_i) τ²/(2h)`: |q''| peaks at the
+    /// segment's first or last phase, and |q'| is evaluated at each phase — from four
+    /// numbers per segment instead of a row of the basis, and vectorised over the columns.
+    fn extremes(&self, cols: usize, v: &[f64], a: &[f64], out: &mut Extremes) {
+        let inv_h = 1.0 / self.h;
+        out.vel.clear();
+        out.vel.resize(cols, 0.0);
+        out.acc.clear();
+        out.acc.resize(cols, 0.0);
+        out.slope.resize(cols, 0.0);
+        for (i, r) in self.ranges.iter().enumerate() {
+            let Some((f, l)) = *r else { continue };
+            let (v0, a0, a1) =
+                (&v[i * cols..(i + 1) * cols], &a[i * cols..(i + 1) * cols], &a[(i + 1) * cols..(i + 2) * cols]);
+            let (tf, tl) = (self.tau[f], self.tau[l]);
+            // `max` by comparison (the values are finite): f64::max's NaN rules cost
+            // four extra instructions per element here.
+            let max = |m: f64, x: f64| if x > m { x } else { m };
+            for (((half_slope, acc), &a0), &a1) in out.slope.iter_mut().zip(&mut out.acc).zip(a0).zip(a1) {
+                let da = (a1 - a0) * inv_h;
+                *half_slope = 0.5 * da;
+                *acc = max(max(*acc, (a0 + da * tf).abs()), (a0 + da * tl).abs());
+            }
+            for &t in &self.tau[f..=l] {
+                for (((vel, &v0), &a0), &hs) in out.vel.iter_mut().zip(v0).zip(a0).zip(&out.slope) {
+                    *vel = max(*vel, (v0 + t * (a0 + hs * t)).abs());
+                }
+            }
+        }
+    }
+
+    /// Phase velocity and acceleration at every evaluation phase of one column, from its
+    /// knot values `v` and `a` (N each; the slow path, for counting violations).
+    fn all(&self, v: Vec<f64>, a: Vec<f64>) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.ranges.iter().enumerate().flat_map(move |(i, r)| {
+            let (a0, da, vi) = (a[i], (a[i + 1] - a[i]) / self.h, v[i]);
+            r.map(|(f, l)| f..=l)
+                .into_iter()
+                .flatten()
+                .map(move |k| (vi + self.tau[k] * (a0 + 0.5 * da * self.tau[k]), a0 + da * self.tau[k]))
+        })
+    }
+}
+
+/// Largest |q'| and |q''| over the K phases per column, and scratch.
+#[derive(Clone, Debug, Default)]
+struct Extremes {
+    vel: Vec<f64>,
+    acc: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+/// A population rolled out (columns `c = k·D + j`: candidate k, joint j): positions at the
+/// K phases (K × D·λ) and phase velocities and accelerations at the N knots (D·λ × N, so
+/// that one knot's values of all columns are contiguous), with each column's largest
+/// |q'| and |q''| over the K phases, from which [`Rollouts::duration`] follows.
 #[derive(Clone, Debug)]
 pub struct Rollouts {
     pub dof: usize,
     pub pos: DMatrix<f64>,
-    pub vel: DMatrix<f64>,
-    pub acc: DMatrix<f64>,
-}
-
-/// max |v| over a slice, four independent lanes (vectorises; no NaN handling needed for
-/// finite rollouts).
-fn abs_max(xs: &[f64]) -> f64 {
-    let mut m = [0.0f64; 4];
-    let mut chunks = xs.chunks_exact(4);
-    for c in &mut chunks {
-        for l in 0..4 {
-            let a = c[l].abs();
-            m[l] = if a > m[l] { a } else { m[l] };
-        }
-    }
-    for &v in chunks.remainder() {
-        let a = v.abs();
-        m[0] = if a > m[0] { a } else { m[0] };
-    }
-    m[0].max(m[1]).max(m[2].max(m[3]))
+    /// Phase velocities at the knots, D·λ × N.
+    pub knot_vel: DMatrix<f64>,
+    /// Phase accelerations at the knots, D·λ × N.
+    pub knot_acc: DMatrix<f64>,
+    segments: SegmentSamples,
+    extremes: Extremes,
+    /// Scratch: the population transposed, D·λ × (N−2).
+    xt: DMatrix<f64>,
 }
 
 impl Rollouts {
     fn column(m: &DMatrix<f64>, c: usize) -> &[f64] {
         let k = m.nrows();
         &m.as_slice()[c * k..(c + 1) * k]
+    }
+
+    /// Largest |q'| and |q''| over the K phases of candidate `cand`, joint `j`.
+    fn extremes(&self, cand: usize, j: usize) -> (f64, f64) {
+        let c = cand * self.dof + j;
+        (self.extremes.vel[c], self.extremes.acc[c])
     }
 
     /// Closed-form minimal duration of candidate `cand` (see [`crate::trajectory::min_duration`]).
@@ -84,18 +166,16 @@ impl Rollouts {
 
     /// [`Self::duration`] `T` and the number of limit violations at that `T` (|q̇| > v_max or
     /// |q̈| > a_max beyond rounding, over points and joints; by construction of `T` zero up
-    /// to rounding — the reference's cost still counts them). One pass over the rollout:
-    /// the joints' largest |q'| and |q''| give `T`, and only a joint whose largest value
-    /// exceeds the limit at `T` is scanned again.
+    /// to rounding — the reference's cost still counts them). The joints' largest |q'| and
+    /// |q''| give `T`, and only a joint whose largest value exceeds the limit at `T` is
+    /// scanned again.
     pub fn duration_and_violations(&self, cand: usize, v_max: &[f64], a_max: &[f64]) -> (f64, usize) {
         const MAX_DOF: usize = 16;
         assert!(self.dof <= MAX_DOF, "at most {MAX_DOF} joints");
         let (mut vm, mut am) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
         let (mut tv, mut ta2): (f64, f64) = (0.0, 0.0);
         for j in 0..self.dof {
-            let c = cand * self.dof + j;
-            vm[j] = abs_max(Self::column(&self.vel, c));
-            am[j] = abs_max(Self::column(&self.acc, c));
+            (vm[j], am[j]) = self.extremes(cand, j);
             tv = tv.max(vm[j] / v_max[j]);
             ta2 = ta2.max(am[j] / a_max[j]);
         }
@@ -106,10 +186,8 @@ impl Rollouts {
     /// Number of limit violations of candidate `cand` with duration `t` at the K phases
     /// (|q̇| > v_max or |q̈| > a_max beyond rounding), over points and joints.
     pub fn violations(&self, cand: usize, t: f64, v_max: &[f64], a_max: &[f64]) -> usize {
-        let col_max = |m: &DMatrix<f64>| -> Vec<f64> {
-            (0..self.dof).map(|j| abs_max(Self::column(m, cand * self.dof + j))).collect()
-        };
-        self.count_violations(cand, t, v_max, a_max, &col_max(&self.vel), &col_max(&self.acc))
+        let (vm, am): (Vec<f64>, Vec<f64>) = (0..self.dof).map(|j| self.extremes(cand, j)).unzip();
+        self.count_violations(cand, t, v_max, a_max, &vm, &am)
     }
 
     /// The violation count given each joint's largest |q'| (`vm`) and |q''| (`am`): only a
@@ -126,13 +204,15 @@ impl Rollouts {
         let mut n = 0;
         let tol = 1.0 + 1e-9;
         for j in 0..self.dof {
-            let c = cand * self.dof + j;
             let (vl, al) = (v_max[j] * t * tol, a_max[j] * t * t * tol);
-            if vm[j] > vl {
-                n += Self::column(&self.vel, c).iter().filter(|x| x.abs() > vl).count();
-            }
-            if am[j] > al {
-                n += Self::column(&self.acc, c).iter().filter(|x| x.abs() > al).count();
+            if vm[j] > vl || am[j] > al {
+                let c = cand * self.dof + j;
+                let (v, a) = (self.knot_vel.row(c).iter().copied().collect(), self.knot_acc.row(c).iter().copied().collect());
+                n += self
+                    .segments
+                    .all(v, a)
+                    .map(|(qv, qa)| usize::from(qv.abs() > vl) + usize::from(qa.abs() > al))
+                    .sum::<usize>();
             }
         }
         n
@@ -154,7 +234,7 @@ impl ViaPointSpace {
         Self::with_phases(start, goal, v_max, a_max, n_knots, &crate::trajectory::uniform_phases(k), k)
     }
 
-    /// As [`Self::new`] but evaluated at arbitrary `phases`, with the prior (whitening) of
+    /// As [`Self::new`] but evaluated at arbitrary sorted `phases`, with the prior (whitening) of
     /// `k_prior` uniform phases — the same whitened coordinates as `new(…, k_prior)`.
     pub fn with_phases(
         start: &[f64],
@@ -170,12 +250,14 @@ impl ViaPointSpace {
         assert!(n_knots >= 3, "need at least one free via-point");
         let prior = MinAccelerationPrior::new(&SplineBasis::uniform(n_knots, k_prior));
         let basis = SplineBasis::new(n_knots, phases);
-        let k = phases.len();
+        let at_knots = SplineBasis::new(n_knots, &crate::trajectory::uniform_phases(n_knots));
         let nv = n_knots - 2;
-        let mats = [&basis.pos, &basis.vel, &basis.acc];
-        let w = mats.map(|m| m.columns(1, nv) * &prior.chol);
+        let mats = [&basis.pos, &at_knots.vel, &at_knots.acc];
+        let mut w = mats.map(|m| m.columns(1, nv) * &prior.chol);
+        w[1] = w[1].transpose();
+        w[2] = w[2].transpose();
         let c = mats.map(|m| {
-            DMatrix::from_fn(k, dof, |r, j| {
+            DMatrix::from_fn(m.nrows(), dof, |r, j| {
                 let (q0, qt) = (start[j], goal[j]);
                 let mut s = m[(r, 0)] * q0 + m[(r, n_knots - 1)] * qt;
                 for i in 0..nv {
@@ -195,6 +277,7 @@ impl ViaPointSpace {
             prior,
             w,
             c,
+            segments: SegmentSamples::new(n_knots, phases),
         }
     }
 
@@ -256,8 +339,11 @@ impl ViaPointSpace {
         let mut ro = Rollouts {
             dof: self.dof,
             pos: DMatrix::zeros(0, 0),
-            vel: DMatrix::zeros(0, 0),
-            acc: DMatrix::zeros(0, 0),
+            knot_vel: DMatrix::zeros(0, 0),
+            knot_acc: DMatrix::zeros(0, 0),
+            segments: self.segments.clone(),
+            extremes: Extremes::default(),
+            xt: DMatrix::zeros(0, 0),
         };
         self.rollout_into(pop, &mut ro);
         ro
@@ -269,21 +355,45 @@ impl ViaPointSpace {
         let nv = self.n_knots - 2;
         let cols = pop.len() / nv;
         let x = DMatrixView::from_slice(pop, nv, cols);
-        let k = self.basis.len();
         ro.dof = self.dof;
-        for (q, m) in [&mut ro.pos, &mut ro.vel, &mut ro.acc].into_iter().enumerate() {
-            if m.shape() != (k, cols) {
-                *m = DMatrix::zeros(k, cols);
-            }
-            m.gemm(1.0, &self.w[q], &x, 0.0);
-            let c = self.c[q].as_slice();
-            for (col, out) in m.as_mut_slice().chunks_exact_mut(k).enumerate() {
-                let j = col % self.dof;
-                for (o, v) in out.iter_mut().zip(&c[j * k..(j + 1) * k]) {
-                    *o += v;
-                }
+        let k = self.w[0].nrows();
+        if ro.pos.shape() != (k, cols) {
+            ro.pos = DMatrix::zeros(k, cols);
+        }
+        // The constant part first, then the product added onto it in one pass.
+        let c = self.c[0].as_slice();
+        for (col, out) in ro.pos.as_mut_slice().chunks_exact_mut(k).enumerate() {
+            let j = col % self.dof;
+            out.copy_from_slice(&c[j * k..(j + 1) * k]);
+        }
+        ro.pos.gemm(1.0, &self.w[0], &x, 1.0);
+        // Knot quantities transposed (column × knot), from a contiguous copy of Xᵀ: a
+        // strided view would do without the copy, but nalgebra 0.34.2's small-matrix gemm
+        // path reads past the end of strided columns (see docs/DECISIONS.md).
+        if ro.xt.shape() != (cols, nv) {
+            ro.xt = DMatrix::zeros(cols, nv);
+        }
+        for (l, out) in ro.xt.as_mut_slice().chunks_exact_mut(cols.max(1)).enumerate() {
+            for (c, o) in out.iter_mut().enumerate() {
+                *o = pop[c * nv + l];
             }
         }
+        let xt = &ro.xt;
+        let n = self.n_knots;
+        for (q, m) in [(1, &mut ro.knot_vel), (2, &mut ro.knot_acc)] {
+            if m.shape() != (cols, n) {
+                *m = DMatrix::zeros(cols, n);
+            }
+            let c = &self.c[q];
+            for (i, out) in m.as_mut_slice().chunks_exact_mut(cols.max(1)).enumerate() {
+                let row: Vec<f64> = (0..self.dof).map(|j| c[(i, j)]).collect();
+                for o in out.chunks_exact_mut(self.dof) {
+                    o.copy_from_slice(&row);
+                }
+            }
+            m.gemm(1.0, xt, &self.w[q], 1.0);
+        }
+        self.segments.extremes(cols, ro.knot_vel.as_slice(), ro.knot_acc.as_slice(), &mut ro.extremes);
     }
 }
 
