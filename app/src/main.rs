@@ -9,13 +9,18 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     // A panic is a bug, but the user still gets one line, not a backtrace.
     std::panic::set_hook(Box::new(|info| {
+        // `craneplan … | head` closes stdout early; `print!` then panics. That is the
+        // reader's choice, not a bug: end quietly as a SIGPIPE-killed tool would (141).
+        if info.to_string().contains("failed printing to stdout: Broken pipe") {
+            std::process::exit(141);
+        }
         eprintln!("error: internal error (please report): {info}");
     }));
     let args = match cli::Cli::try_parse() {
         Ok(args) => args,
         Err(err) if !err.use_stderr() => {
-            // --help, --version
-            print!("{err}");
+            // --help, --version (a closed pipe is fine)
+            let _ = err.print();
             return ExitCode::SUCCESS;
         }
         Err(err) => {

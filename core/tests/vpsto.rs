@@ -95,7 +95,8 @@ fn whitening_round_trips_and_rollout_matches_spline() {
 fn population_durations_match_the_full_basis() {
     let space = mirror::space();
     let lambda = 37;
-    let pop: Vec<f64> = (0..lambda * space.dim()).map(|i| 1.5 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0)).collect();
+    let pop: Vec<f64> =
+        (0..lambda * space.dim()).map(|i| 1.5 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0)).collect();
     let ro = space.rollout(&pop);
     for c in 0..lambda {
         let x = &pop[c * space.dim()..(c + 1) * space.dim()];

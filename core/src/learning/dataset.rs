@@ -20,13 +20,14 @@
 //! * `failed` i64 `[f]` — problems whose expert run failed (left out of the rows).
 
 use super::features::{Policy, swapped_trees};
+use super::tensor_file::{self, TensorEntry};
 use crate::io::write_atomic;
 use crate::model::{ActuatedVector, Model, NA};
 use crate::planners::goals::GoalSampler;
 use crate::scene::{Scenario, TREE_AREA_X, TREE_AREA_Y, TREE_COUNT, WALL_TRAINING_HEIGHTS};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use safetensors::tensor::{Dtype, TensorView};
+use safetensors::tensor::Dtype;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
@@ -347,32 +348,20 @@ impl ShardData {
     /// JSON object under the key [`METADATA_KEY`]: safetensors writes its metadata map in
     /// hash order, so several keys would make the bytes differ from run to run.
     pub fn to_bytes(&self, metadata: &BTreeMap<String, String>) -> Result<Vec<u8>, String> {
-        let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let f64s = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let i64s = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let (rows, n) = (self.rows(), self.problem.len());
-        let tensors: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
-            ("inputs", Dtype::F32, vec![rows, self.input_dim], f32s(&self.inputs)),
-            ("targets", Dtype::F32, vec![rows, self.target_dim], f32s(&self.targets)),
-            ("row_problem", Dtype::I64, vec![rows], i64s(&self.row_problem)),
-            ("problem", Dtype::I64, vec![n], i64s(&self.problem)),
-            ("goal", Dtype::F64, vec![n, NA], f64s(&self.goal)),
-            ("obstacles", Dtype::F64, vec![n, self.obstacle_dim], f64s(&self.obstacles)),
-            ("duration", Dtype::F64, vec![n], f64s(&self.duration)),
-            ("steps", Dtype::I64, vec![n], i64s(&self.steps)),
-            ("failed", Dtype::I64, vec![self.failed.len()], i64s(&self.failed)),
+        let tensors = [
+            TensorEntry::f32("inputs", &[rows, self.input_dim], &self.inputs),
+            TensorEntry::f32("targets", &[rows, self.target_dim], &self.targets),
+            TensorEntry::i64("row_problem", &[rows], &self.row_problem),
+            TensorEntry::i64("problem", &[n], &self.problem),
+            TensorEntry::f64("goal", &[n, NA], &self.goal),
+            TensorEntry::f64("obstacles", &[n, self.obstacle_dim], &self.obstacles),
+            TensorEntry::f64("duration", &[n], &self.duration),
+            TensorEntry::i64("steps", &[n], &self.steps),
+            TensorEntry::i64("failed", &[self.failed.len()], &self.failed),
         ];
-        let views = tensors
-            .iter()
-            .map(|(name, dtype, shape, bytes)| {
-                TensorView::new(*dtype, shape.clone(), bytes)
-                    .map(|v| (name.to_string(), v))
-                    .map_err(|e| e.to_string())
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let packed =
-            HashMap::from([(METADATA_KEY.to_string(), serde_json::to_string(metadata).expect("map"))]);
-        safetensors::serialize(views, Some(packed)).map_err(|e| e.to_string())
+        let packed = serde_json::to_string(metadata).map_err(|e| e.to_string())?;
+        Ok(tensor_file::write(&tensors, &BTreeMap::from([(METADATA_KEY.to_string(), packed)])))
     }
 
     /// Parse a shard's bytes (all tensors checked for name, dtype and shape).
@@ -391,15 +380,7 @@ impl ShardData {
             }
             Ok((t.shape().to_vec(), t.data().to_vec()))
         };
-        let f32s = |b: &[u8]| {
-            b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
-        };
-        let f64s = |b: &[u8]| {
-            b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
-        };
-        let i64s = |b: &[u8]| {
-            b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect::<Vec<_>>()
-        };
+        let (f32s, f64s, i64s) = (tensor_file::f32_values, tensor_file::f64_values, tensor_file::i64_values);
         let (si, inputs) = get("inputs", Dtype::F32, 2)?;
         let (st_, targets) = get("targets", Dtype::F32, 2)?;
         let (_, row_problem) = get("row_problem", Dtype::I64, 1)?;

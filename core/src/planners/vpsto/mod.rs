@@ -89,8 +89,11 @@ impl SegmentSamples {
         out.slope.resize(cols, 0.0);
         for (i, r) in self.ranges.iter().enumerate() {
             let Some((f, l)) = *r else { continue };
-            let (v0, a0, a1) =
-                (&v[i * cols..(i + 1) * cols], &a[i * cols..(i + 1) * cols], &a[(i + 1) * cols..(i + 2) * cols]);
+            let (v0, a0, a1) = (
+                &v[i * cols..(i + 1) * cols],
+                &a[i * cols..(i + 1) * cols],
+                &a[(i + 1) * cols..(i + 2) * cols],
+            );
             let (tf, tl) = (self.tau[f], self.tau[l]);
             // `max` by comparison (the values are finite): f64::max's NaN rules cost
             // four extra instructions per element here.
@@ -207,7 +210,10 @@ impl Rollouts {
             let (vl, al) = (v_max[j] * t * tol, a_max[j] * t * t * tol);
             if vm[j] > vl || am[j] > al {
                 let c = cand * self.dof + j;
-                let (v, a) = (self.knot_vel.row(c).iter().copied().collect(), self.knot_acc.row(c).iter().copied().collect());
+                let (v, a) = (
+                    self.knot_vel.row(c).iter().copied().collect(),
+                    self.knot_acc.row(c).iter().copied().collect(),
+                );
                 n += self
                     .segments
                     .all(v, a)
