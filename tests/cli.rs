@@ -434,3 +434,43 @@ fn network_planners_use_the_shipped_models_and_reject_broken_files() {
     fails_with(&["plan", "--scenario", "wall", "--goal-xyz", "3,5,1.5", "--planner", "oc-net"], "--model");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `plan --csv` writes the same samples as the JSON: one row per `t`, q then q̇ (then u).
+#[test]
+fn plan_writes_the_samples_as_csv() {
+    let dir = std::env::temp_dir().join(format!("craneplan-csv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (out, csv) = (dir.join("oc.json"), dir.join("oc.csv"));
+    let o = craneplan(&[
+        "plan",
+        "--scenario",
+        "none",
+        "--goal-xyz",
+        "3,5,1.5",
+        "--planner",
+        "oc-net",
+        "--out",
+        out.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 7 + 7 + 5, "{header:?}");
+    assert_eq!((header[1], header[8], header[15], header[19]), ("q1", "qd1", "u1", "u7"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let t = doc["t"].as_array().unwrap();
+    assert_eq!(rows.len(), t.len());
+    let k = rows.len() / 2;
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    assert!((num(rows[k][0]) - t[k].as_f64().unwrap()).abs() < 1e-9);
+    assert!((num(rows[k][3]) - doc["q"][k][2].as_f64().unwrap()).abs() < 1e-9, "q3 at row {k}");
+    assert!((num(rows[k][10]) - doc["qd"][k][2].as_f64().unwrap()).abs() < 1e-9, "qd3 at row {k}");
+    assert!((num(rows[k][15]) - doc["u"][k][0].as_f64().unwrap()).abs() < 1e-9, "u1 at row {k}");
+    assert_eq!(rows.last().unwrap()[15], "", "no control after the last sample");
+    assert!(doc["final_energy"].as_f64().unwrap() >= 0.0);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -11,16 +11,12 @@ use craneplan::collision::CollisionChecker;
 use craneplan::kinematics::ik::solve_gripper_position;
 use craneplan::model::{ActuatedVector, Data};
 use craneplan::planners::goals::check_goal;
-use craneplan::planners::validation::{Validation, validate};
 use craneplan::scene::{Obstacles, Scenario};
-use craneplan_app::planning::{PlanOutcome, PlannerKind, Problem};
+use craneplan_app::export::{Metrics, trajectory_csv, trajectory_json};
+use craneplan_app::planning::{PlannerKind, Problem};
 use nalgebra::Vector3;
-use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// Version tag of the trajectory JSON; bump on incompatible changes.
-pub const TRAJECTORY_FORMAT: &str = "craneplan.trajectory/1";
 
 /// Scenario, obstacle overrides and goal: shared by `plan` and `render`.
 #[derive(Debug, clap::Args)]
@@ -62,6 +58,9 @@ pub struct PlanArgs {
     /// Write the trajectory JSON here (replaced atomically); otherwise print a summary.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write the samples as CSV here (t, q1..q7, qd1..qd7[, u]; replaced atomically).
+    #[arg(long)]
+    csv: Option<PathBuf>,
 }
 
 /// The scenario of `a` with its command-line overrides applied, validated.
@@ -131,53 +130,17 @@ fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
     }
 }
 
-fn rows<const N: usize>(v: &[nalgebra::SVector<f64, N>]) -> Vec<Vec<f64>> {
-    v.iter().map(|x| x.as_slice().to_vec()).collect()
-}
-
-/// The `craneplan.trajectory/1` document.
-pub fn trajectory_json(planner: &str, p: &Problem, o: &PlanOutcome, v: &Validation) -> Value {
-    let t = &o.trajectory;
-    let mut doc = json!({
-        "format": TRAJECTORY_FORMAT,
-        "planner": planner,
-        "settings": o.settings,
-        "scenario": serde_json::to_value(&p.scenario).unwrap_or(Value::Null),
-        "start_qa": p.start_qa.as_slice(),
-        "goal_qa": p.goal_qa.as_slice(),
-        "goal_gripper": p.goal_gripper.as_slice(),
-        "dt": t.dt,
-        "t": t.times(),
-        "q": rows(&t.q),
-        "qd": rows(&t.qd),
-        "duration": t.duration(),
-        "compute_time_s": o.compute_time_s,
-        "stop_reason": o.stop.key,
-        "stop_detail": o.stop.detail,
-        "validation": {
-            "points": v.points,
-            "collision_free": v.collision_free,
-            "min_clearance": v.min_clearance,
-            "max_position_violation": v.max_position_violation,
-            "max_velocity_ratio": v.max_velocity_ratio,
-            "max_acceleration_ratio": v.max_acceleration_ratio,
-            "goal_error": v.goal_error,
-        },
-    });
-    if let Some(u) = &t.u {
-        doc["u"] = rows(u).into();
-    }
-    doc
-}
-
 pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
     let p = problem(g, &a.problem)?;
     let outcome = super::planners::run(g, a.planner, &p, a.seed, a.model.as_deref())?;
-    let mut checker = CollisionChecker::new(&g.model, &p.scenario.scene());
-    let v = validate(&g.model, &mut checker, &outcome.trajectory, &p.goal_qa);
-    let doc = trajectory_json(a.planner.name(), &p, &outcome, &v);
+    let metrics = Metrics::of(&g.model, &p, &outcome.trajectory);
+    let v = metrics.validation;
+    let doc = trajectory_json(a.planner.name(), &p, &outcome, &metrics);
     if let Some(out) = &a.out {
         write_atomic(out, serde_json::to_string(&doc)?.as_bytes())?;
+    }
+    if let Some(csv) = &a.csv {
+        write_atomic(csv, trajectory_csv(&outcome.trajectory).as_bytes())?;
     }
     if g.json && a.out.is_none() {
         return print_json(&doc);
@@ -199,7 +162,7 @@ pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
         v.max_acceleration_ratio,
         v.goal_error
     );
-    if let Some(out) = &a.out {
+    for out in a.out.iter().chain(&a.csv) {
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -83,6 +83,8 @@ pub fn render(g: &Globals, a: &RenderArgs) -> Result<ExitCode> {
     let spec = SceneSpec {
         obstacles: scenario.obstacles.clone(),
         q: start_q,
+        show_crane: true,
+        cranes: Vec::new(),
         ghost_q: problem.as_ref().map(|p| hanging_configuration(m, &p.goal_qa)),
         goal: problem.as_ref().map(|p| (p.goal_gripper, true)),
         paths,

@@ -1,4 +1,5 @@
-//! The workbench: side panel (scenario, goal, planners, view), status bar and the 3D view.
+//! The workbench: side panel (scenario, goal, planners, comparison table, files, view),
+//! the playback bar with the joint plots below, a status bar and the 3D view.
 
 use super::panels;
 use super::state::State;
@@ -21,7 +22,20 @@ impl Workbench {
     /// The whole UI (used by the window and by the tests' harness).
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.state.poll_job();
-        egui::Panel::left("controls").default_size(330.0).resizable(true).show(ui, |ui| {
+        let end = self.state.playback_end();
+        let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
+        if self.state.timeline.advance(dt, end) {
+            self.state.revision += 1;
+        }
+        if self.state.timeline.playing {
+            ui.ctx().request_repaint();
+        }
+        // Dense validation of new network results waits until the user lets go, so that
+        // a drag redraws the networks' plans within the frame.
+        if self.state.drag.is_none() {
+            self.state.update_metrics();
+        }
+        egui::Panel::left("controls").default_size(360.0).resizable(true).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 panels::scenario::show(ui, &mut self.state);
                 ui.separator();
@@ -29,11 +43,19 @@ impl Workbench {
                 ui.separator();
                 panels::planners::show(ui, &mut self.state);
                 ui.separator();
+                panels::metrics::show(ui, &self.state);
+                ui.separator();
+                panels::files::show(ui, &mut self.state);
+                ui.separator();
                 panels::view::show(ui, &mut self.state);
             });
         });
         egui::Panel::bottom("status").show(ui, |ui| {
             ui.label(&self.state.status);
+        });
+        egui::Panel::bottom("playback").resizable(false).show(ui, |ui| {
+            panels::timeline::show(ui, &mut self.state);
+            panels::plots::show(ui, &mut self.state);
         });
         egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
             let mesh = self.mesh_now();

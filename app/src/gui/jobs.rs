@@ -3,12 +3,11 @@
 //! and the UI stops waiting at once (a late result is dropped).
 
 use super::state::{PlanResult, Planner};
+use crate::export::Metrics;
 use crate::planning::{self, NetworkChoice, Problem};
 use crate::render::scene::gripper_path;
 use craneplan::Model;
-use craneplan::collision::CollisionChecker;
 use craneplan::planners::RunControl;
-use craneplan::planners::validation::validate;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
@@ -20,6 +19,8 @@ pub struct PlanRequest {
     pub model: Arc<Model>,
     pub problem: Problem,
     pub planner: Planner,
+    /// The workbench's problem revision at the start (stale marking).
+    pub problem_revision: u64,
 }
 
 /// A running planner.
@@ -84,24 +85,23 @@ impl Job {
     }
 }
 
-/// One planner run with default settings (thesis Tables 4.2 / 4.3), as `craneplan plan`.
+/// One planner run with default settings (thesis Tables 4.2 / 4.3), as `craneplan plan`,
+/// validated densely on the worker.
 pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
     let outcome = planning::run(m, r.planner, &r.problem, 1, NetworkChoice::Shipped, control)
         .map_err(|e| format!("{e:#}"))?;
-    let (trajectory, compute, stop) = (outcome.trajectory, outcome.compute_time_s, outcome.stop);
-    if trajectory.is_empty() {
-        return Err(format!("no trajectory ({}: {})", stop.key, stop.detail));
+    if outcome.trajectory.is_empty() {
+        return Err(format!("no trajectory ({}: {})", outcome.stop.key, outcome.stop.detail));
     }
-    let mut checker = CollisionChecker::new(m, &r.problem.scenario.scene());
-    let v = validate(m, &mut checker, &trajectory, &r.problem.goal_qa);
-    let summary = format!(
-        "{:.2} s motion in {:.2} s, {}, goal error {:.3} m, stopped: {}",
-        trajectory.duration(),
-        compute,
-        if v.collision_free { "collision-free".to_string() } else { "IN COLLISION".to_string() },
-        v.goal_error,
-        stop.key
-    );
-    Ok(PlanResult { planner: r.planner, path: gripper_path(m, &trajectory.q), summary })
+    let metrics = Some(Metrics::of(m, &r.problem, &outcome.trajectory));
+    Ok(PlanResult {
+        planner: r.planner,
+        path: gripper_path(m, &outcome.trajectory.q),
+        problem: r.problem.clone(),
+        outcome,
+        metrics,
+        problem_revision: r.problem_revision,
+        network: None,
+    })
 }

@@ -3,6 +3,7 @@
 pub mod app;
 pub mod jobs;
 pub mod panels;
+pub mod playback;
 pub mod state;
 pub mod viewport;
 

@@ -49,8 +49,10 @@ pub struct Path {
     pub color: [f32; 3],
 }
 
-/// Colour of a planner's path (VP-STO blue, iLQR magenta) and of a start→goal guide.
-pub const PATH_COLORS: [[f32; 3]; 2] = [[0.05, 0.25, 0.95], [0.80, 0.05, 0.65]];
+/// Colour of a planner's path, in `PlannerKind` order: VP-STO blue, iLQR magenta,
+/// via-point net orange, control net green.
+pub const PATH_COLORS: [[f32; 3]; 4] =
+    [[0.05, 0.25, 0.95], [0.80, 0.05, 0.65], [0.95, 0.40, 0.02], [0.05, 0.55, 0.10]];
 
 /// Everything the view shows, as plain data (built by the CLI or the workbench).
 #[derive(Clone, Debug, PartialEq)]
@@ -58,6 +60,11 @@ pub struct SceneSpec {
     pub obstacles: Obstacles,
     /// Crane configuration drawn solid, q1..q7 (rad, m).
     pub q: JointVector,
+    /// Draw the crane at `q` (off while playback shows the planners' cranes instead).
+    pub show_crane: bool,
+    /// Further cranes drawn solid in one colour each (playback: one per trajectory),
+    /// configuration and linear RGB colour.
+    pub cranes: Vec<(JointVector, [f32; 3])>,
     /// Configuration of the translucent ghost crane (the goal), if any.
     pub ghost_q: Option<JointVector>,
     /// Goal gripper point (world, m) and whether the goal is valid.
@@ -100,7 +107,12 @@ pub fn build(model: &Model, spec: &SceneSpec) -> SceneMesh {
     ground(&mut out.opaque);
     truck(&mut out.opaque);
     obstacles(&mut out.opaque, spec);
-    crane(&mut out.opaque, model, &spec.q, None);
+    if spec.show_crane {
+        crane(&mut out.opaque, model, &spec.q, None);
+    }
+    for (q, [r, g, b]) in &spec.cranes {
+        crane(&mut out.opaque, model, q, Some([*r, *g, *b, 1.0]));
+    }
     if let Some(q) = &spec.ghost_q {
         crane(&mut out.translucent, model, q, Some(palette::GHOST));
     }

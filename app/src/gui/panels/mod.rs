@@ -1,9 +1,13 @@
-//! Side-panel sections, one file each; they edit [`super::state::State`] through its
-//! methods and show what core answered.
+//! Side-panel and bottom-panel sections, one file each; they edit
+//! [`super::state::State`] through its methods and show what core answered.
 
+pub mod files;
 pub mod goal;
+pub mod metrics;
 pub mod planners;
+pub mod plots;
 pub mod scenario;
+pub mod timeline;
 pub mod view;
 
 /// A problem line in red.

@@ -1,6 +1,7 @@
-//! Planners: start VP-STO or iLQR-MPC off the UI thread, progress, cancel, results.
+//! Planners: the experts on a worker thread (progress, cancel), the networks re-run live
+//! on every change of goal or obstacles; one result per planner, stale ones marked.
 
-use crate::gui::state::{Planner, State};
+use crate::gui::state::{Planner, State, egui_color, planner_color};
 
 pub fn show(ui: &mut egui::Ui, state: &mut State) {
     ui.heading("Planners");
@@ -31,16 +32,33 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
             ui.small("Needs a valid goal and scene.");
         }
     }
+    ui.horizontal(|ui| {
+        if ui.checkbox(&mut state.live_networks, "networks follow every edit").changed()
+            && state.live_networks
+        {
+            state.run_networks();
+        }
+        if !state.live_networks
+            && ui.add_enabled(state.goal_valid(), egui::Button::new("Run networks")).clicked()
+        {
+            state.run_networks();
+        }
+    });
+    for (slot, planner) in [Planner::VpstoNet, Planner::OcNet].into_iter().enumerate() {
+        if let Some(p) = &state.network_problem[slot] {
+            ui.small(format!("{}: {p}", planner.label()));
+        }
+    }
     for r in &state.results {
         ui.horizontal_wrapped(|ui| {
-            let [cr, cg, cb] =
-                crate::gui::state::planner_color(r.planner).map(|c| (c.powf(1.0 / 2.2) * 255.0) as u8);
-            ui.colored_label(egui::Color32::from_rgb(cr, cg, cb), "——");
-            ui.label(format!("{}: {}", r.planner.label(), r.summary));
+            ui.colored_label(egui_color(planner_color(r.planner)), "——");
+            let stale = if state.is_stale(r) { " (stale)" } else { "" };
+            ui.label(format!("{}{stale}: {}", r.planner.label(), r.summary()));
         });
     }
-    if !state.results.is_empty() && ui.small_button("Clear paths").clicked() {
+    if !state.results.is_empty() && ui.small_button("Clear results").clicked() {
         state.results.clear();
+        state.timeline.time = 0.0;
         state.revision += 1;
     }
 }

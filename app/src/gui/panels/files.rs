@@ -1,0 +1,124 @@
+//! Files: open/save the scenario (TOML), export each result as the `craneplan plan` JSON
+//! and as CSV, load trained networks (a file that does not fit says why), save a
+//! screenshot of the 3D view. Paths are typed (no native dialog: works the same under
+//! Xvfb, in the tests and over SSH); each action has a CLI equivalent (README).
+
+use crate::export::{Metrics, trajectory_csv, trajectory_json};
+use crate::gui::state::{State, policy_slot};
+use craneplan::learning::features::Policy;
+use std::path::PathBuf;
+
+/// The typed paths.
+#[derive(Clone, Debug)]
+pub struct FilePaths {
+    pub scenario: String,
+    /// Export base name: `BASE-PLANNER.json` / `.csv`.
+    pub export: String,
+    pub network: String,
+    pub screenshot: String,
+    /// Last outcome, shown under the buttons (error in red).
+    pub message: Option<(String, bool)>,
+}
+
+impl Default for FilePaths {
+    fn default() -> Self {
+        FilePaths {
+            scenario: "scenario.toml".into(),
+            export: "trajectory".into(),
+            network: "model.safetensors".into(),
+            screenshot: "workbench.png".into(),
+            message: None,
+        }
+    }
+}
+
+/// Export every current result: `BASE-PLANNER.json` and `BASE-PLANNER.csv`.
+pub fn export_results(state: &mut State, base: &str) -> Result<Vec<PathBuf>, String> {
+    if state.results.is_empty() {
+        return Err("nothing to export: run a planner first".into());
+    }
+    state.update_metrics();
+    let mut written = Vec::new();
+    for r in &state.results {
+        let metrics =
+            r.metrics.unwrap_or_else(|| Metrics::of(&state.model, &r.problem, &r.outcome.trajectory));
+        let doc = trajectory_json(r.planner.name(), &r.problem, &r.outcome, &metrics);
+        let json = PathBuf::from(format!("{base}-{}.json", r.planner.name()));
+        let csv = json.with_extension("csv");
+        let text = serde_json::to_string(&doc).map_err(|e| e.to_string())?;
+        craneplan::io::write_atomic(&json, text.as_bytes())
+            .map_err(|e| format!("{}: {e}", json.display()))?;
+        craneplan::io::write_atomic(&csv, trajectory_csv(&r.outcome.trajectory).as_bytes())
+            .map_err(|e| format!("{}: {e}", csv.display()))?;
+        written.extend([json, csv]);
+    }
+    Ok(written)
+}
+
+pub fn show(ui: &mut egui::Ui, state: &mut State) {
+    ui.heading("Files");
+    let mut paths = std::mem::take(&mut state.files);
+    let mut outcome: Option<Result<String, String>> = None;
+    let field = |ui: &mut egui::Ui, name: &str, text: &mut String| {
+        let label = ui.add_sized([62.0, 18.0], egui::Label::new(egui::RichText::new(name).small()));
+        ui.add(egui::TextEdit::singleline(text).desired_width(140.0)).labelled_by(label.id);
+    };
+    ui.horizontal(|ui| {
+        field(ui, "scenario", &mut paths.scenario);
+        if ui.button("Open").clicked() {
+            let p = PathBuf::from(&paths.scenario);
+            outcome = Some(state.open_scenario(&p).map(|_| format!("opened {}", p.display())));
+        }
+        if ui.button("Save").clicked() {
+            let p = PathBuf::from(&paths.scenario);
+            outcome = Some(state.save_scenario(&p).map(|_| format!("saved {}", p.display())));
+        }
+    });
+    ui.horizontal(|ui| {
+        field(ui, "export base", &mut paths.export);
+        let ok = !state.results.is_empty();
+        if ui.add_enabled(ok, egui::Button::new("Export JSON+CSV")).clicked() {
+            outcome = Some(export_results(state, &paths.export).map(|w| format!("wrote {} files", w.len())));
+        }
+    });
+    ui.horizontal(|ui| {
+        field(ui, "network", &mut paths.network);
+        for (policy, label) in [(Policy::ViaPoint, "Load VP net"), (Policy::Control, "Load OC net")] {
+            if ui.small_button(label).clicked() {
+                outcome = Some(state.load_network(policy, &PathBuf::from(&paths.network)));
+            }
+        }
+    });
+    for policy in [Policy::ViaPoint, Policy::Control] {
+        if let Some(l) = &state.loaded[policy_slot(policy)] {
+            let name = l.name.clone();
+            ui.horizontal(|ui| {
+                ui.small(format!("{} net: {name}", policy.name()));
+                if ui.small_button("use shipped").clicked() {
+                    state.unload_network(policy);
+                }
+            });
+        }
+    }
+    ui.horizontal(|ui| {
+        field(ui, "image", &mut paths.screenshot);
+        if ui.button("Screenshot").clicked() {
+            let p = PathBuf::from(&paths.screenshot);
+            outcome = Some(state.screenshot(&p, [1280, 720]).map(|_| format!("saved {}", p.display())));
+        }
+    });
+    if let Some(o) = outcome {
+        paths.message = Some(match o {
+            Ok(text) => (text, false),
+            Err(e) => (e, true),
+        });
+    }
+    match &paths.message {
+        Some((text, true)) => super::problem(ui, text),
+        Some((text, false)) => {
+            ui.small(text.as_str());
+        }
+        None => {}
+    }
+    state.files = paths;
+}

@@ -1,0 +1,88 @@
+//! The results side by side: duration, collision-free, minimum clearance, goal error,
+//! remaining grapple energy, worst limit ratios and compute time — the same numbers as
+//! `craneplan plan --json` (`crate::export::Metrics`).
+
+use crate::gui::state::{PlanResult, State, egui_color, format_seconds, planner_color};
+
+const ROWS: [&str; 9] = [
+    "duration [s]",
+    "collision-free",
+    "min clearance [m]",
+    "goal error [m]",
+    "grapple energy left",
+    "max velocity / limit",
+    "max accel. / limit",
+    "max position excess",
+    "compute time",
+];
+
+fn cell(r: &PlanResult, row: usize) -> String {
+    let t = r.outcome.trajectory.duration();
+    let Some(m) = &r.metrics else {
+        return match row {
+            0 => format!("{t:.2}"),
+            8 => format_seconds(r.outcome.compute_time_s),
+            _ => "...".into(),
+        };
+    };
+    let v = &m.validation;
+    match row {
+        0 => format!("{t:.2}"),
+        1 => if v.collision_free { "yes" } else { "NO" }.into(),
+        2 => format!("{:.3}", v.min_clearance),
+        3 => format!("{:.3}", v.goal_error),
+        4 => format!("{:.3}", m.final_energy),
+        5 => format!("{:.2}", v.max_velocity_ratio),
+        6 => format!("{:.2}", v.max_acceleration_ratio),
+        7 => format!("{:.3}", v.max_position_violation),
+        _ => format_seconds(r.outcome.compute_time_s),
+    }
+}
+
+/// Whether a cell is a problem (drawn red): a collision, a limit exceeded.
+fn bad(r: &PlanResult, row: usize) -> bool {
+    let Some(m) = &r.metrics else { return false };
+    let v = &m.validation;
+    match row {
+        1 | 2 => !v.collision_free,
+        5 => v.max_velocity_ratio > 1.0,
+        6 => v.max_acceleration_ratio > 1.0,
+        7 => v.max_position_violation > 0.0,
+        _ => false,
+    }
+}
+
+pub fn show(ui: &mut egui::Ui, state: &State) {
+    ui.heading("Compare");
+    if state.results.is_empty() {
+        ui.small("No results yet.");
+        return;
+    }
+    egui::Grid::new("metrics").striped(true).num_columns(state.results.len() + 1).show(ui, |ui| {
+        ui.label("");
+        for r in &state.results {
+            let name = r.planner.label();
+            let text = egui::RichText::new(name).color(egui_color(planner_color(r.planner))).strong();
+            ui.label(text).on_hover_text(r.network.clone().unwrap_or_else(|| "expert".into()));
+        }
+        ui.end_row();
+        for (row, label) in ROWS.iter().enumerate() {
+            ui.small(*label);
+            for r in &state.results {
+                let text = egui::RichText::new(cell(r, row)).monospace().size(11.0);
+                ui.label(if bad(r, row) { text.color(egui::Color32::from_rgb(200, 20, 20)) } else { text });
+            }
+            ui.end_row();
+        }
+        ui.small("");
+        for r in &state.results {
+            if state.is_stale(r) {
+                ui.label(egui::RichText::new("stale").italics().color(egui::Color32::from_rgb(170, 110, 0)))
+                    .on_hover_text("planned for an earlier goal or scene");
+            } else {
+                ui.small("current");
+            }
+        }
+        ui.end_row();
+    });
+}
