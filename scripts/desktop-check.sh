@@ -64,18 +64,17 @@ drag() { # X0 Y0 X1 Y1: press, move in steps, release
 
 shot 0-start
 # Scenario "trees" (side panel), then drag the second tree in the 3D view.
-click "${TREES_BUTTON:-128 52}" 3
+click ${TREES_BUTTON:-131 36} 3
 shot 1-trees
-drag ${TREE_DRAG:-905 300 1010 340}
+drag ${TREE_DRAG:-917 422 782 503}
 shot 2-tree-placed
 # Back to the wall: the via-point net plans at once; drag the goal's height handle up.
-click "${WALL_BUTTON:-86 52}" 3
-drag ${GOAL_DRAG:-830 330 830 250}
+click ${WALL_BUTTON:-80 36} 3
+drag ${GOAL_DRAG:-822 453 822 390}
 shot 3-goal-dragged-network
 # The expert, in the background, then both on one timeline.
-click "${VPSTO_BUTTON:-70 410}" 1
-for _ in $(seq 60); do sleep 1; grep -q "VP-STO" "$out/app.log" 2>/dev/null && break; done
-sleep "${EXPERT_WAIT:-25}"
+click ${VPSTO_BUTTON:-66 297} 1
+sleep "${EXPERT_WAIT:-40}" # VP-STO takes a few seconds in a debug build (progress bar meanwhile)
 shot 4-expert-and-network
 kill -0 "$app" 2>/dev/null || { echo "the workbench exited early:"; cat "$out/app.log"; exit 1; }
 echo "desktop check done; look at $out/*.png"

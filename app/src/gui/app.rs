@@ -34,6 +34,9 @@ impl Workbench {
         // a drag redraws the networks' plans within the frame.
         if self.state.drag.is_none() {
             self.state.update_metrics();
+        } else if self.state.results.iter().any(|r| r.metrics.is_none()) {
+            // One more frame after the release, to validate what the drag produced.
+            ui.ctx().request_repaint();
         }
         egui::Panel::left("controls").default_size(360.0).resizable(true).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
