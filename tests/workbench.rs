@@ -349,3 +349,20 @@ fn playback_starts_at_the_start_pose() {
     s.results.clear();
     assert!(s.scene_spec().show_crane);
 }
+
+/// Playing in the window: the timeline advances frame by frame and keeps playing (a
+/// first version paused itself because the scrubber re-rounded the time every frame).
+#[test]
+fn playback_plays_in_the_ui() {
+    let mut h = harness();
+    h.run();
+    h.state_mut().state.timeline.restart();
+    for _ in 0..4 {
+        h.step();
+    }
+    let t = h.state().state.timeline;
+    assert!(t.playing, "still playing");
+    assert!(t.time > 0.0, "time advanced: {}", t.time);
+    h.state_mut().state.timeline.playing = false;
+    h.run();
+}

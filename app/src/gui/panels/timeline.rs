@@ -15,7 +15,12 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
             tl.playing = !tl.playing;
         }
         let mut t = tl.time;
-        let slider = egui::Slider::new(&mut t, 0.0..=end.max(0.01)).text("s").fixed_decimals(2);
+        // No clamping: a clamping slider re-rounds the value every frame (to its 2 decimals)
+        // and reports that as a change, which would pause playback at once.
+        let slider = egui::Slider::new(&mut t, 0.0..=end.max(0.01))
+            .text("s")
+            .fixed_decimals(2)
+            .clamping(egui::SliderClamping::Never);
         if ui.add_enabled(end > 0.0, slider).changed() {
             tl.scrub(t, end);
             tl.playing = false;
