@@ -101,6 +101,17 @@ pub enum NetworkChoice<'a> {
     Loaded(&'a Network, &'a str),
 }
 
+/// Departures from the planners' defaults that the evaluation needs (thesis §4.2): the
+/// control net stopped after the expert's step count, step caps of the robustness study.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunOptions {
+    /// Control net: how the rollout ends (default: at the MPC's goal tolerance, at most
+    /// the MPC's step cap).
+    pub control_horizon: Option<Horizon>,
+    /// iLQR-MPC: most control steps (default [`MpcSettings::default`]'s 150).
+    pub mpc_step_cap: Option<usize>,
+}
+
 /// Run `kind` on problem `p`. `seed` drives the experts' randomness; `control` lets a caller cancel the experts and
 /// watch their progress (the networks finish in microseconds).
 pub fn run(
@@ -110,6 +121,19 @@ pub fn run(
     seed: u64,
     network: NetworkChoice,
     control: &RunControl,
+) -> Result<PlanOutcome> {
+    run_with(m, kind, p, seed, network, control, &RunOptions::default())
+}
+
+/// [`run`] with [`RunOptions`].
+pub fn run_with(
+    m: &Model,
+    kind: PlannerKind,
+    p: &Problem,
+    seed: u64,
+    network: NetworkChoice,
+    control: &RunControl,
+    options: &RunOptions,
 ) -> Result<PlanOutcome> {
     let (scenario, start_qa, goal_qa) = (&p.scenario, &p.start_qa, &p.goal_qa);
     let scene = scenario.scene();
@@ -131,7 +155,10 @@ pub fn run(
             }
         }
         PlannerKind::Ilqr => {
-            let s = MpcSettings::default();
+            let mut s = MpcSettings::default();
+            if let Some(cap) = options.mpc_step_cap {
+                s.step_cap = cap;
+            }
             let r = plan_mpc_with(m, &scene, &x0, goal_qa, &s, control);
             PlanOutcome {
                 settings: json!({
@@ -164,10 +191,14 @@ pub fn run(
             let settings = net_json(&net, &source);
             let mut policy = ControlPolicy::new(net, obstacles.len()).context("control net")?;
             let cap = MpcSettings::default().step_cap;
-            let horizon = Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap };
+            let horizon = options
+                .control_horizon
+                .unwrap_or(Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap });
             let r = policy.rollout(m, &x0, goal_qa, &obstacles, horizon).context("control net")?;
             let steps = r.trajectory.u.as_ref().map_or(0, Vec::len);
-            let stop = if r.reached {
+            let stop = if matches!(horizon, Horizon::Steps(_)) {
+                StopReason { key: "step_count", detail: format!("stopped after the given {steps} steps") }
+            } else if r.reached {
                 StopReason { key: "goal_reached", detail: format!("within tolerance after {steps} steps") }
             } else {
                 StopReason { key: "step_cap", detail: format!("{steps} steps without reaching the goal") }

@@ -7,6 +7,7 @@
 
 pub mod collision;
 pub mod dynamics;
+pub mod eval;
 pub mod io;
 pub mod kinematics;
 pub mod learning;

@@ -3,6 +3,7 @@
 
 mod args;
 mod dynamics;
+mod eval;
 mod generate;
 mod kinematics;
 mod output;
@@ -10,6 +11,7 @@ mod plan;
 mod planners;
 mod render;
 mod scenario;
+mod sweep;
 mod train;
 
 use anyhow::{Context, Result};
@@ -82,6 +84,12 @@ enum Command {
     /// Train a policy network on training shards; writes the model, a loss CSV and a loss
     /// plot, and checkpoints every epoch (continue with --resume).
     Train(train::TrainArgs),
+    /// Evaluate a network against the expert trajectories of a test set: metrics CSV,
+    /// Markdown report and the thesis' figures.
+    Eval(eval::EvalArgs),
+    /// Train and evaluate many nets: layers × width, optimisers, training-set sizes
+    /// (resumable: finished cells are skipped).
+    Sweep(sweep::SweepArgs),
     /// Scenario files.
     Scenario {
         #[command(subcommand)]
@@ -101,6 +109,8 @@ enum ScenarioAction {
 /// Global options every subcommand may use.
 pub struct Globals {
     pub model: Model,
+    /// The `--crane` file, if one was given.
+    pub crane: Option<PathBuf>,
     pub json: bool,
 }
 
@@ -112,7 +122,7 @@ fn load_model(path: Option<&PathBuf>) -> Result<Model> {
 }
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
-    let ctx = Globals { model: load_model(cli.crane.as_ref())?, json: cli.json };
+    let ctx = Globals { model: load_model(cli.crane.as_ref())?, crane: cli.crane.clone(), json: cli.json };
     let Some(command) = cli.command else { return gui(ctx) };
     match command {
         Command::Fk { q } => kinematics::fk(&ctx, &q),
@@ -124,6 +134,8 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Render(args) => render::render(&ctx, &args),
         Command::Gui => gui(ctx),
         Command::Train(args) => train::train_command(&ctx, &args),
+        Command::Eval(args) => eval::eval_command(&ctx, &args),
+        Command::Sweep(args) => sweep::sweep_command(&ctx, &args),
         Command::Scenario { action: ScenarioAction::Validate { file } } => scenario::validate(&ctx, &file),
     }
 }

@@ -1,4 +1,5 @@
-//! Training and validation loss per epoch, log y axis.
+//! Training and validation loss per epoch, log y axis: one run, or several runs of a
+//! sweep in one figure (validation solid, training thin, a colour per run).
 
 use anyhow::{Context, Result, anyhow};
 use craneplan::learning::EpochStats;
@@ -8,28 +9,66 @@ use std::path::Path;
 /// Draw the loss curves of `history` into the PNG `path` (written through a temporary
 /// file and a rename, so a failed draw leaves no partial image). `title` heads the figure.
 pub fn draw_png(path: &Path, history: &[EpochStats], title: &str) -> Result<()> {
-    super::register_font();
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp-{}.png", name.to_string_lossy(), std::process::id()));
-    let result = draw(&tmp, history, title).and_then(|()| {
-        std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
-    });
-    if result.is_err() {
-        std::fs::remove_file(&tmp).ok();
-    }
-    result.with_context(|| format!("writing {}", path.display()))
+    super::write_png_atomically(path, |tmp| draw(tmp, &[("train / validation", history)], title, true))
 }
 
-fn draw(path: &Path, history: &[EpochStats], title: &str) -> Result<()> {
+/// Several runs in one figure (a sweep): per run its validation loss (solid) and training
+/// loss (thin), labelled `label`.
+pub fn draw_runs_png(path: &Path, runs: &[(&str, &[EpochStats])], title: &str) -> Result<()> {
+    super::write_png_atomically(path, |tmp| draw(tmp, runs, title, false))
+}
+
+/// Read a loss CSV written by `craneplan train` (`epoch,train_loss,val_loss`).
+pub fn read_csv(path: &Path) -> Result<Vec<EpochStats>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || anyhow!("{} line {}: expected epoch,train_loss,val_loss", path.display(), i + 1);
+        if f.len() != 3 {
+            return Err(bad());
+        }
+        let epoch: usize = f[0].trim().parse().map_err(|_| bad())?;
+        let train: f64 = f[1].trim().parse().map_err(|_| bad())?;
+        let val: f64 = f[2].trim().parse().map_err(|_| bad())?;
+        out.push(EpochStats { epoch, epochs: 0, train_loss: train, val_loss: val, seconds: 0.0 });
+    }
+    let last = out.len();
+    for s in &mut out {
+        s.epochs = last;
+    }
+    Ok(out)
+}
+
+/// A colour per run (matplotlib's tab10), cycling.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// `single`: one run, train and validation in two colours with a legend of those; else
+/// one colour per run, validation solid, training thin.
+fn draw(path: &Path, runs: &[(&str, &[EpochStats])], title: &str, single: bool) -> Result<()> {
     let floor = 1e-12;
-    let losses = history.iter().flat_map(|s| [s.train_loss, s.val_loss]).map(|v| v.max(floor));
-    let (lo, hi) = losses.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    if history.is_empty() || !lo.is_finite() {
+    let losses = runs.iter().flat_map(|(_, h)| h.iter()).flat_map(|s| [s.train_loss, s.val_loss]);
+    let (lo, hi) = losses
+        .filter(|v| v.is_finite())
+        .map(|v| v.max(floor))
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if runs.iter().all(|(_, h)| h.is_empty()) || !lo.is_finite() {
         return Err(anyhow!("no finite losses to plot"));
     }
     let (lo, hi) = (lo / 1.5, hi * 1.5);
-    let last_epoch = history.last().map_or(1, |s| s.epoch).max(2) as f64;
+    let last_epoch =
+        runs.iter().filter_map(|(_, h)| h.last()).map(|s| s.epoch).max().unwrap_or(1).max(2) as f64;
 
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| anyhow!("drawing the loss plot: {e}");
@@ -51,18 +90,34 @@ fn draw(path: &Path, history: &[EpochStats], title: &str) -> Result<()> {
         .y_label_formatter(&|y| format!("{y:.0e}"))
         .draw()
         .map_err(e)?;
-    type Series = (&'static str, RGBColor, fn(&EpochStats) -> f64);
-    let series: [Series; 2] = [
-        ("train", RGBColor(31, 119, 180), |s| s.train_loss),
-        ("validation", RGBColor(214, 39, 40), |s| s.val_loss),
-    ];
-    for (label, color, value) in series {
-        let points = history.iter().map(|s| (s.epoch as f64, value(s).max(floor)));
-        chart
-            .draw_series(LineSeries::new(points, color.stroke_width(2)).point_size(3))
-            .map_err(e)?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)));
+    type Series = (&'static str, fn(&EpochStats) -> f64);
+    let series: [Series; 2] = [("train", |s| s.train_loss), ("validation", |s| s.val_loss)];
+    for (r, (label, history)) in runs.iter().enumerate() {
+        for (k, (which, value)) in series.iter().enumerate() {
+            let (color, width) = if single {
+                ([RGBColor(31, 119, 180), RGBColor(214, 39, 40)][k], 2)
+            } else {
+                (PALETTE[r % PALETTE.len()], if k == 1 { 2 } else { 1 })
+            };
+            let points = history.iter().map(|s| (s.epoch as f64, value(s).max(floor)));
+            let drawn = chart
+                .draw_series(LineSeries::new(points, color.stroke_width(width)).point_size(if single {
+                    3
+                } else {
+                    0
+                }))
+                .map_err(e)?;
+            let name = if single {
+                which.to_string()
+            } else if k == 1 {
+                label.to_string()
+            } else {
+                continue;
+            };
+            drawn
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)));
+        }
     }
     chart
         .configure_series_labels()
