@@ -274,8 +274,11 @@ fn subset(data: &Path, dir: &Path, n: usize) -> Result<(PathBuf, Option<usize>)>
             link_file(&target, &link)?;
         }
     }
+    if total == 0 {
+        bail!("--train-trajectories {n}: {} has no complete shard", data.display());
+    }
     if total < n {
-        bail!("--train-trajectories {n}: {} holds only {total} trajectories", data.display());
+        eprintln!("sweep: {} holds only {total} trajectories; the {n} cell uses them all", data.display());
     }
     Ok((dir.to_path_buf(), Some(total)))
 }
@@ -299,12 +302,14 @@ type CellResult = (
     Value,
 );
 
+/// Which CSV rows count: the row's fields and a lookup of a column by name.
+type Keep = fn(&[&str], &dyn Fn(&str) -> usize) -> bool;
+
+/// One of the sweep tables: a cell's value as text.
+type TableValue = Box<dyn Fn(&CellResult) -> String>;
+
 /// Column `name` of a cell's `metrics.csv` as numbers, rows filtered by `keep`.
-fn csv_column(
-    path: &Path,
-    name: &str,
-    keep: &dyn Fn(&[&str], &dyn Fn(&str) -> usize) -> bool,
-) -> Result<Vec<f64>> {
+fn csv_column(path: &Path, name: &str, keep: Keep) -> Result<Vec<f64>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
@@ -324,15 +329,15 @@ fn cell_box_plots(
     scenario: ScenarioKind,
 ) -> Result<Vec<(String, String)>> {
     let metrics = |name: &str| out.join("cells").join(name).join("metrics.csv");
-    let all = |_: &[&str], _: &dyn Fn(&str) -> usize| true;
-    let free = |f: &[&str], idx: &dyn Fn(&str) -> usize| f.get(idx("collided")) == Some(&"false");
+    let all: Keep = |_, _| true;
+    let free: Keep = |f, idx| f.get(idx("collided")) == Some(&"false");
     let mut figs = Vec::new();
     let mut plot = |file: &str,
                     caption: &str,
                     x: &str,
                     column: &str,
                     scale: f64,
-                    keep: &dyn Fn(&[&str], &dyn Fn(&str) -> usize) -> bool,
+                    keep: Keep,
                     positive: bool|
      -> Result<()> {
         let groups: Vec<boxplot::Group> = results
@@ -356,7 +361,7 @@ fn cell_box_plots(
             "net / expert duration [%]",
             "relative_duration",
             100.0,
-            &free,
+            free,
             false,
         )?;
     } else {
@@ -366,7 +371,7 @@ fn cell_box_plots(
             "gripper distance from the goal [cm]",
             "gripper_error_m",
             100.0,
-            &all,
+            all,
             false,
         )?;
         plot(
@@ -375,10 +380,10 @@ fn cell_box_plots(
             "violation [% of the maximum]",
             "velocity_violation",
             100.0,
-            &all,
+            all,
             true,
         )?;
-        plot("energy.png", "Normalised remaining grapple energy", "energy", "energy", 1.0, &all, false)?;
+        plot("energy.png", "Normalised remaining grapple energy", "energy", "energy", 1.0, all, false)?;
     }
     match scenario {
         ScenarioKind::Wall => plot(
@@ -387,7 +392,7 @@ fn cell_box_plots(
             "depth [cm]",
             "wall_depth_m",
             100.0,
-            &all,
+            all,
             true,
         )?,
         ScenarioKind::Trees => plot(
@@ -396,7 +401,7 @@ fn cell_box_plots(
             "overlap volume [m³]",
             "overlap_m3",
             1.0,
-            &all,
+            all,
             true,
         )?,
         ScenarioKind::None => {}
@@ -450,7 +455,7 @@ fn sweep_markdown(
         let mut widths: Vec<usize> = in_group.iter().map(|r| r.0.width).collect();
         widths.sort_unstable();
         widths.dedup();
-        let tables: Vec<(&str, Box<dyn Fn(&CellResult) -> String>)> = vec![
+        let tables: Vec<(&str, TableValue)> = vec![
             (
                 "collision rate",
                 Box::new(|r: &CellResult| {

@@ -48,6 +48,7 @@ fn draw(path: &Path, title: &str, examples: &[PathExample]) -> Result<()> {
             .map_err(e)?;
         chart
             .configure_mesh()
+            .light_line_style(TRANSPARENT)
             .x_desc(la)
             .y_desc(lb)
             .axis_desc_style((super::FONT, 14))

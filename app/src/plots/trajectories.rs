@@ -49,6 +49,7 @@ fn draw(path: &Path, title: &str, examples: &[Example]) -> Result<()> {
             .map_err(e)?;
         chart
             .configure_mesh()
+            .light_line_style(TRANSPARENT)
             .x_desc("t [s]")
             .y_desc(if j == 3 { format!("{} [m]", NAMES[j]) } else { format!("{} [°]", NAMES[j]) })
             .axis_desc_style((super::FONT, 14))

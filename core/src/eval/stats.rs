@@ -64,7 +64,7 @@ impl BoxStats {
         let inside = || v.iter().copied().filter(|&x| x >= lo_fence && x <= hi_fence);
         // The box itself always lies inside the fences, so `inside` is never empty.
         let whisker_low = inside().next().unwrap_or(q1);
-        let whisker_high = inside().last().unwrap_or(q3);
+        let whisker_high = inside().next_back().unwrap_or(q3);
         let outliers = v.iter().copied().filter(|&x| x < lo_fence || x > hi_fence).collect();
         Some(BoxStats {
             n: v.len(),
