@@ -82,6 +82,7 @@ fn draw(path: &Path, runs: &[(&str, &[EpochStats])], title: &str, single: bool) 
         .map_err(e)?;
     chart
         .configure_mesh()
+        .light_line_style(TRANSPARENT)
         .x_desc("epoch")
         .y_desc("MSE of standardised targets")
         .axis_desc_style((super::FONT, 16))
