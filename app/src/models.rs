@@ -21,6 +21,12 @@ pub fn shipped(policy: Policy, kind: &str) -> Option<(&'static str, &'static [u8
             include_bytes!("../../assets/models/via-point-wall.safetensors"),
         ),
         (
+            Policy::ViaPoint,
+            "trees",
+            "via-point-trees.safetensors",
+            include_bytes!("../../assets/models/via-point-trees.safetensors"),
+        ),
+        (
             Policy::Control,
             "none",
             "control-none.safetensors",
