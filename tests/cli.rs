@@ -431,7 +431,7 @@ fn network_planners_use_the_shipped_models_and_reject_broken_files() {
     let args = net_plan(other.to_str().unwrap(), None);
     fails_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), "policy");
     // No shipped net for a scenario: say what to do.
-    fails_with(&["plan", "--scenario", "wall", "--goal-xyz", "3,5,1.5", "--planner", "oc-net"], "--model");
+    fails_with(&["plan", "--scenario", "trees", "--goal-xyz", "3,5,1.5", "--planner", "oc-net"], "--model");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -176,8 +176,11 @@ fn compare_an_expert_with_the_network() {
     h.run();
     let s = &h.state().state;
     let net = s.result(Planner::VpstoNet).expect("the via-point net ran on the default goal").clone();
-    let missing = s.network_problem[1].clone().expect("no control net is shipped for the wall");
-    assert!(missing.contains("control") && missing.contains("wall"), "{missing}");
+    // The wall has a shipped control net too: it ran on the same goal. This view compares
+    // VP-STO with its imitator, so the control net's result is cleared.
+    assert!(s.network_problem[1].is_none(), "{:?}", s.network_problem[1]);
+    assert!(s.result(Planner::OcNet).is_some(), "the control net ran on the default goal");
+    h.state_mut().state.results.retain(|r| r.planner != Planner::OcNet);
     plan_expert(&mut h.state_mut().state, Planner::Vpsto);
     let s = &mut h.state_mut().state;
     s.update_metrics();
@@ -288,7 +291,7 @@ fn files_round_trip_and_network_shape_errors() {
 
     let base = dir.join("run");
     let written = craneplan_app::gui::panels::files::export_results(&mut s, base.to_str().unwrap()).unwrap();
-    assert_eq!(written.len(), 2, "the via-point net's JSON and CSV: {written:?}");
+    assert_eq!(written.len(), 4, "JSON and CSV of both networks' plans: {written:?}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&written[0]).unwrap()).unwrap();
     assert_eq!(doc["format"], "craneplan.trajectory/1");

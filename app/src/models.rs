@@ -32,6 +32,12 @@ pub fn shipped(policy: Policy, kind: &str) -> Option<(&'static str, &'static [u8
             "control-none.safetensors",
             include_bytes!("../../assets/models/control-none.safetensors"),
         ),
+        (
+            Policy::Control,
+            "wall",
+            "control-wall.safetensors",
+            include_bytes!("../../assets/models/control-wall.safetensors"),
+        ),
     ];
     MODELS.iter().find(|(p, k, _, _)| *p == policy && *k == kind).map(|&(_, _, name, bytes)| (name, bytes))
 }
