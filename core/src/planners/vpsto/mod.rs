@@ -40,7 +40,8 @@ pub struct ViaPointSpace {
     /// Whitened bases `Φ L` of the position at the K phases (K × (N−2)) and, transposed,
     /// of the phase velocity and acceleration at the N knots ((N−2) × N).
     w: [DMatrix<f64>; 3],
-    /// Their constant parts (K × D, N × D, N × D): boundary knots plus the prior mean.
+    /// Their constant parts: boundary knots plus the prior mean (K × D for the positions;
+    /// D × N for the knot quantities, so that one knot's D values are contiguous).
     c: [DMatrix<f64>; 3],
     segments: SegmentSamples,
 }
@@ -272,6 +273,8 @@ impl ViaPointSpace {
                 s
             })
         });
+        let [c_pos, c_vel, c_acc] = c;
+        let c = [c_pos, c_vel.transpose(), c_acc.transpose()];
         ViaPointSpace {
             dof,
             n_knots,
@@ -390,11 +393,10 @@ impl ViaPointSpace {
             if m.shape() != (cols, n) {
                 *m = DMatrix::zeros(cols, n);
             }
-            let c = &self.c[q];
-            for (i, out) in m.as_mut_slice().chunks_exact_mut(cols.max(1)).enumerate() {
-                let row: Vec<f64> = (0..self.dof).map(|j| c[(i, j)]).collect();
+            let rows = self.c[q].as_slice().chunks_exact(self.dof);
+            for (out, row) in m.as_mut_slice().chunks_exact_mut(cols.max(1)).zip(rows) {
                 for o in out.chunks_exact_mut(self.dof) {
-                    o.copy_from_slice(&row);
+                    o.copy_from_slice(row);
                 }
             }
             m.gemm(1.0, xt, &self.w[q], 1.0);
