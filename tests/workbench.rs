@@ -39,6 +39,22 @@ fn options() -> egui_kittest::SnapshotOptions {
     egui_kittest::SnapshotOptions::new().output_path(dir).threshold(0.6).max_failed_pixels(2600)
 }
 
+/// Compute times differ from run to run, and the panels print them (result lines, the
+/// metrics table, the status bar). Before a snapshot they are set to fixed values, so that
+/// the image compares what is drawn, not how fast this machine was.
+fn snapshot(h: &mut Harness<'_, Workbench>, name: &str) {
+    let s = &mut h.state_mut().state;
+    for r in &mut s.results {
+        r.outcome.compute_time_s = if r.planner.policy().is_some() { 40e-6 } else { 0.5 };
+    }
+    if let Some(r) = s.results.iter().find(|r| s.status.starts_with(&format!("{}:", r.planner.label()))) {
+        s.status = format!("{}: {}", r.planner.label(), r.summary());
+    }
+    s.revision += 1;
+    h.run();
+    h.snapshot_options(name, &options());
+}
+
 fn screen(h: &Harness<'_, Workbench>, p: Vector3<f64>) -> Pos2 {
     let state = &h.state().state;
     world_to_screen(state, state.view_rect.expect("view drawn"), &p).expect("point in front of the camera")
@@ -97,7 +113,7 @@ fn place_a_tree() {
     let moved = positions[1];
     assert!((moved[0] - x).abs() + (moved[1] - y).abs() > 0.5, "tree 2 moved from ({x}, {y}) to {moved:?}");
     assert_eq!(positions[0], [1.5, 4.0], "tree 1 untouched");
-    h.snapshot_options("workbench_tree_placed", &options());
+    snapshot(&mut h, "workbench_tree_placed");
 }
 
 #[test]
@@ -111,7 +127,7 @@ fn move_the_wall() {
     drag(&mut h, from, to);
     let Obstacles::Wall { height: new } = h.state().state.obstacles else { panic!() };
     assert!((new - 3.0).abs() < 0.15, "wall dragged from {height} m to {new} m, wanted ≈ 3 m");
-    h.snapshot_options("workbench_wall_moved", &options());
+    snapshot(&mut h, "workbench_wall_moved");
 }
 
 #[test]
@@ -128,7 +144,7 @@ fn pick_a_goal() {
     let reached = goal.reached.expect("IK solved");
     assert!((reached.x - 4.0).abs() < 0.1 && (reached.y - 5.5).abs() < 0.1, "goal at {reached:?}");
     assert!(goal.qa.is_some(), "ghost crane configuration");
-    h.snapshot_options("workbench_goal_picked", &options());
+    snapshot(&mut h, "workbench_goal_picked");
 }
 
 #[test]
@@ -221,7 +237,7 @@ fn compare_an_expert_with_the_network() {
     h.run();
     assert!(h.query_by_label("grapple energy left").is_some(), "metrics table shown");
     assert!(h.query_by_label("q2 boom rate [rad/s]").is_some(), "velocity plots shown");
-    h.snapshot_options("workbench_compare", &options());
+    snapshot(&mut h, "workbench_compare");
 }
 
 /// Dragging the goal's height handle re-plans the network in the frame of every pointer
