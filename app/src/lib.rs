@@ -6,3 +6,5 @@ pub mod gui;
 pub mod models;
 pub mod planning;
 pub mod render;
+#[cfg(target_arch = "wasm32")]
+pub mod web;

@@ -1,11 +1,22 @@
 //! `craneplan` — command line of the timber-crane motion-planning workbench.
 
+#[cfg(not(target_arch = "wasm32"))]
 mod cli;
+#[cfg(not(target_arch = "wasm32"))]
 mod plots;
 
+#[cfg(not(target_arch = "wasm32"))]
 use clap::Parser;
+#[cfg(not(target_arch = "wasm32"))]
 use std::process::ExitCode;
 
+/// In the browser the binary is the workbench alone (`web/index.html`).
+#[cfg(target_arch = "wasm32")]
+fn main() {
+    craneplan_app::web::start();
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 fn main() -> ExitCode {
     // A panic is a bug, but the user still gets one line, not a backtrace.
     std::panic::set_hook(Box::new(|info| {
@@ -39,6 +50,7 @@ fn main() -> ExitCode {
 }
 
 /// clap's message without its usage block, folded into one line.
+#[cfg(not(target_arch = "wasm32"))]
 fn one_line(rendered: &str) -> String {
     rendered
         .lines()

@@ -11,7 +11,8 @@ use craneplan::planners::RunControl;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 
 /// Everything a planner run needs, owned (sent to the worker).
 #[derive(Clone, Debug)]
@@ -41,6 +42,16 @@ impl Job {
         let progress = Arc::new(AtomicU64::new(0));
         let (flag, fraction) = (cancelled.clone(), progress.clone());
         let planner = request.planner;
+        let started = Instant::now();
+        // The browser has no threads here: the planner runs to the end in this frame (VP-STO
+        // ≈ 0.5 s, iLQR-MPC ≈ 0.3 s single-threaded), without progress or cancel.
+        #[cfg(target_arch = "wasm32")]
+        {
+            let _ = (&flag, &fraction);
+            tx.send(run(&request, &RunControl::default())).ok();
+            repaint();
+        }
+        #[cfg(not(target_arch = "wasm32"))]
         let spawned =
             std::thread::Builder::new().name(format!("planner-{}", planner.label())).spawn(move || {
                 let report = |f: f64| fraction.store(f.to_bits(), Ordering::Relaxed);
@@ -51,10 +62,11 @@ impl Job {
                     repaint();
                 }
             });
+        #[cfg(not(target_arch = "wasm32"))]
         if let Err(e) = spawned {
             eprintln!("cannot start the planner thread: {e}");
         }
-        Job { planner, started: Instant::now(), cancelled, progress, result: rx }
+        Job { planner, started, cancelled, progress, result: rx }
     }
 
     /// The planner's own estimate of how far it is, in [0, 1].

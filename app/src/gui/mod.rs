@@ -9,11 +9,9 @@ pub mod viewport;
 
 pub use app::Workbench;
 
-use craneplan::Model;
-use std::sync::Arc;
-
 /// Open the workbench window on the shipped defaults.
-pub fn run(model: Model) -> eframe::Result {
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run(model: craneplan::Model) -> eframe::Result {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1400.0, 860.0])
@@ -27,7 +25,7 @@ pub fn run(model: Model) -> eframe::Result {
         Box::new(|cc| {
             let rs = cc.wgpu_render_state.as_ref().ok_or("the wgpu renderer is not available")?;
             viewport::register(rs);
-            Ok(Box::new(Workbench::new(Arc::new(model))))
+            Ok(Box::new(Workbench::new(std::sync::Arc::new(model))))
         }),
     )
 }

@@ -112,7 +112,11 @@ impl PlanResult {
 
 /// A compute time for people: µs, ms or s.
 pub fn format_seconds(s: f64) -> String {
-    if s < 1e-3 {
+    if s <= 0.0 {
+        // Browsers coarsen their clock (`performance.now()`, 0.1 ms without cross-origin
+        // isolation): a network plan there reads as 0.
+        "< 0.1 ms".into()
+    } else if s < 1e-3 {
         format!("{:.0} µs", s * 1e6)
     } else if s < 1.0 {
         format!("{:.1} ms", s * 1e3)
@@ -555,6 +559,7 @@ impl State {
     }
 
     /// Write the 3D view as it is now (same camera) to a PNG, offscreen.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn screenshot(&mut self, path: &std::path::Path, size: [u32; 2]) -> Result<(), String> {
         use crate::render::offscreen::{Offscreen, encode_png};
         let mesh = crate::render::scene::build(&self.model, &self.scene_spec());

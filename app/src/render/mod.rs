@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod gpu;
 pub mod mesh;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod offscreen;
 pub mod scene;
 

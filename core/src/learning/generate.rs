@@ -202,7 +202,7 @@ pub fn generate(
     assignment: ShardAssignment,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<GenerateReport, DatasetError> {
-    let t0 = std::time::Instant::now();
+    let t0 = web_time::Instant::now();
     let ds = DatasetDir::new(dir);
     ds.prepare(spec)?;
     remove_stale_temporaries(&ds, spec, assignment);

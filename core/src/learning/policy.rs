@@ -123,7 +123,7 @@ impl ViaPointPolicy {
         obstacles: &[f64],
         dt: f64,
     ) -> Result<ViaPointPlan, PolicyError> {
-        let t0 = std::time::Instant::now();
+        let t0 = web_time::Instant::now();
         let (spline, via_points, duration) = self.via_points(start, goal, obstacles)?;
         let plan_time_s = t0.elapsed().as_secs_f64();
         let trajectory = crane_trajectory(&spline, duration, dt, &self.hanging);
@@ -196,7 +196,7 @@ impl ControlPolicy {
         obstacles: &[f64],
         horizon: Horizon,
     ) -> Result<ControlRollout, PolicyError> {
-        let t0 = std::time::Instant::now();
+        let t0 = web_time::Instant::now();
         let goal = GoalCheck::new(model, goal_qa);
         let mut data = Data::new(model);
         let (cap, tolerance) = match horizon {

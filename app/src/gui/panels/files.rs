@@ -4,7 +4,10 @@
 //! Xvfb, in the tests and over SSH); each action has a CLI equivalent (README).
 
 use crate::export::{Metrics, trajectory_csv, trajectory_json};
-use crate::gui::state::{State, policy_slot};
+use crate::gui::state::State;
+#[cfg(not(target_arch = "wasm32"))]
+use crate::gui::state::policy_slot;
+#[cfg(not(target_arch = "wasm32"))]
 use craneplan::learning::features::Policy;
 use std::path::PathBuf;
 
@@ -55,6 +58,17 @@ pub fn export_results(state: &mut State, base: &str) -> Result<Vec<PathBuf>, Str
     Ok(written)
 }
 
+/// In the browser there is no file system: the panel says where to go instead.
+#[cfg(target_arch = "wasm32")]
+pub fn show(ui: &mut egui::Ui, _state: &mut State) {
+    ui.heading("Files");
+    ui.small(
+        "Opening and saving files, exports, other networks and screenshots are in the desktop \
+         workbench and the command line (`craneplan plan`, `craneplan render`).",
+    );
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 pub fn show(ui: &mut egui::Ui, state: &mut State) {
     ui.heading("Files");
     let mut paths = std::mem::take(&mut state.files);

@@ -29,9 +29,9 @@ fn cell(r: &PlanResult, row: usize) -> String {
     match row {
         0 => format!("{t:.2}"),
         1 => if v.collision_free { "yes" } else { "NO" }.into(),
-        2 => format!("{:.3}", v.min_clearance),
-        3 => format!("{:.3}", v.goal_error),
-        4 => format!("{:.3}", m.final_energy),
+        2 => fixed(v.min_clearance, 3),
+        3 => fixed(v.goal_error, 3),
+        4 => fixed(m.final_energy, 3),
         5 => format!("{:.2}", v.max_velocity_ratio),
         6 => format!("{:.2}", v.max_acceleration_ratio),
         7 => format!("{:.3}", v.max_position_violation),
@@ -85,4 +85,27 @@ pub fn show(ui: &mut egui::Ui, state: &State) {
         }
         ui.end_row();
     });
+}
+
+/// `x` with `digits` decimals, without the sign of a value that rounds to zero (a grapple
+/// energy of -0.0001 is shown as 0.000, not -0.000).
+fn fixed(x: f64, digits: usize) -> String {
+    let s = format!("{x:.digits$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixed;
+
+    #[test]
+    fn negative_zero_loses_its_sign() {
+        assert_eq!(fixed(-0.0004, 3), "0.000");
+        assert_eq!(fixed(-0.0006, 3), "-0.001");
+        assert_eq!(fixed(0.0751, 3), "0.075");
+        assert_eq!(fixed(-0.002, 3), "-0.002");
+    }
 }

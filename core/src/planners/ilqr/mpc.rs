@@ -17,7 +17,7 @@ use crate::kinematics::{forward_kinematics, gripper_position, hanging_configurat
 use crate::model::{ActuatedVector, Data, Model, NA};
 use crate::planners::{RunControl, StopReason, Trajectory};
 use crate::scene::Scene;
-use std::time::Instant;
+use web_time::Instant;
 
 /// When the MPC counts the goal as reached.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -616,7 +616,7 @@ pub fn plan_with(
     settings: &VpstoSettings,
     control: &RunControl,
 ) -> VpstoResult {
-    let t0 = std::time::Instant::now();
+    let t0 = web_time::Instant::now();
     let hanging = HangingOffset::new(model);
     let limits = &model.limits;
     let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
