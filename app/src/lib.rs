@@ -1,10 +1,13 @@
 //! Library side of the `craneplan` binary: the 3D renderer (usable headless) and the egui
-//! workbench, so that tests can drive both.
+//! workbench, so that tests can drive both; Rerun recordings and the zenoh publisher.
 
 pub mod export;
 pub mod gui;
 pub mod models;
 pub mod planning;
+#[cfg(feature = "publish")]
+pub mod publish;
+pub mod record;
 pub mod render;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

@@ -9,6 +9,9 @@ mod kinematics;
 mod output;
 mod plan;
 mod planners;
+#[cfg(feature = "publish")]
+mod publish;
+mod record;
 mod render;
 mod scenario;
 mod sweep;
@@ -79,6 +82,13 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Draw the 3D view of a scenario (and optionally a planned path) offscreen to a PNG.
     Render(render::RenderArgs),
+    /// Record expert and network trajectories for one scenario and goal (or a batch of
+    /// sampled goals) into one Rerun recording (.rrd).
+    Record(record::RecordArgs),
+    /// Publish a scene and planned trajectories on zenoh (craneplan/scene,
+    /// craneplan/trajectory/<planner>, craneplan/state/<planner>) for the viser bridge.
+    #[cfg(feature = "publish")]
+    Publish(publish::PublishArgs),
     /// Open the workbench (the default without a subcommand).
     Gui,
     /// Train a policy network on training shards; writes the model, a loss CSV and a loss
@@ -132,6 +142,9 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Plan(args) => plan::plan(&ctx, &args),
         Command::Generate(args) => generate::generate_cmd(&ctx, &args),
         Command::Render(args) => render::render(&ctx, &args),
+        Command::Record(args) => record::record_cmd(&ctx, &args),
+        #[cfg(feature = "publish")]
+        Command::Publish(args) => publish::publish_cmd(&ctx, &args),
         Command::Gui => gui(ctx),
         Command::Train(args) => train::train_command(&ctx, &args),
         Command::Eval(args) => eval::eval_command(&ctx, &args),

@@ -61,6 +61,9 @@ pub struct PlanArgs {
     /// Also write the samples as CSV here (t, q1..q7, qd1..qd7[, u]; replaced atomically).
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Also write a Rerun recording of the run (`.rrd`; see `craneplan record`).
+    #[arg(long, value_name = "FILE")]
+    rerun: Option<PathBuf>,
 }
 
 /// The scenario of `a` with its command-line overrides applied, validated.
@@ -121,7 +124,7 @@ pub fn optional_problem(g: &Globals, a: &ProblemArgs) -> Result<(Scenario, Optio
     Ok((scenario.clone(), Some(Problem { scenario, start_qa, goal_qa, goal_gripper })))
 }
 
-fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
+pub fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
     match optional_problem(g, a)? {
         (_, Some(p)) => Ok(p),
         (_, None) => {
@@ -141,6 +144,16 @@ pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
     }
     if let Some(csv) = &a.csv {
         write_atomic(csv, trajectory_csv(&outcome.trajectory).as_bytes())?;
+    }
+    if let Some(path) = &a.rerun {
+        let run = craneplan_app::record::Run {
+            name: a.planner.name(),
+            trajectory: &outcome.trajectory,
+            goal_qa: Some(&p.goal_qa),
+            validation: Some(&v),
+            settings: Some(&outcome.settings),
+        };
+        craneplan_app::record::save(&g.model, &p.scenario, &[run], path)?;
     }
     if g.json && a.out.is_none() {
         return print_json(&doc);
@@ -162,7 +175,7 @@ pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
         v.max_acceleration_ratio,
         v.goal_error
     );
-    for out in a.out.iter().chain(&a.csv) {
+    for out in a.out.iter().chain(&a.csv).chain(&a.rerun) {
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)

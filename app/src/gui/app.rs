@@ -1,5 +1,5 @@
-//! The workbench: side panel (scenario, goal, planners, comparison table, files, view),
-//! the playback bar with the joint plots below, a status bar and the 3D view.
+//! The workbench: side panel (scenario, goal, planners, comparison table, files, view,
+//! review), the playback bar with the joint plots below, a status bar and the 3D view.
 
 use super::panels;
 use super::state::State;
@@ -51,6 +51,8 @@ impl Workbench {
                 panels::files::show(ui, &mut self.state);
                 ui.separator();
                 panels::view::show(ui, &mut self.state);
+                ui.separator();
+                panels::review::show(ui, &mut self.state);
             });
         });
         egui::Panel::bottom("status").show(ui, |ui| {

@@ -6,6 +6,7 @@ pub mod goal;
 pub mod metrics;
 pub mod planners;
 pub mod plots;
+pub mod review;
 pub mod scenario;
 pub mod timeline;
 pub mod view;
