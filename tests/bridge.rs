@@ -77,7 +77,12 @@ impl Bridge {
 }
 
 fn publish(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_craneplan")).arg("--json").arg("publish").args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_craneplan"))
+        .arg("--json")
+        .arg("publish")
+        .args(args)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "publish {args:?}: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -97,17 +102,32 @@ fn published_scene_arrives_in_viser_and_on_screen() {
     let http = free_port();
     let bridge = Bridge::start(&dir, &endpoint, http, &[]);
     let report = publish(&[
-        "--scenario", "wall", "--goal-xyz", "2.5,5.5,0.8", "--planners", "vpsto-net", "--endpoint", &endpoint,
-        "--rate", "200",
+        "--scenario",
+        "wall",
+        "--goal-xyz",
+        "2.5,5.5,0.8",
+        "--planners",
+        "vpsto-net",
+        "--endpoint",
+        &endpoint,
+        "--rate",
+        "200",
     ]);
     let states = report["states_per_planner"].as_u64().unwrap();
     assert!(states > 10, "{report}");
     let status = bridge.wait_for(Duration::from_secs(20), |s| s["counts"]["state"].as_u64() == Some(states));
     let n = nodes(&status);
     for want in [
-        "/scene/truck/cab", "/scene/truck/crane_pedestal", "/scene/wall/wall", "/scene/ground/ground",
-        "/paths/vpsto-net", "/goals/vpsto-net", "/crane/vpsto-net/main_boom", "/crane/vpsto-net/jib",
-        "/crane/vpsto-net/grapple", "/crane/vpsto-net/links",
+        "/scene/truck/cab",
+        "/scene/truck/crane_pedestal",
+        "/scene/wall/wall",
+        "/scene/ground/ground",
+        "/paths/vpsto-net",
+        "/goals/vpsto-net",
+        "/crane/vpsto-net/main_boom",
+        "/crane/vpsto-net/jib",
+        "/crane/vpsto-net/grapple",
+        "/crane/vpsto-net/links",
     ] {
         assert!(n.iter().any(|x| x == want), "{want} not in the scene tree: {n:?}");
     }
@@ -119,9 +139,17 @@ fn published_scene_arrives_in_viser_and_on_screen() {
     let png = dir.join("viser.png");
     let out = Command::new(chromium())
         .args([
-            "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-            "--window-size=1024,640", "--virtual-time-budget=8000", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars",
+            "--headless=new",
+            "--no-sandbox",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--window-size=1024,640",
+            "--virtual-time-budget=8000",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--hide-scrollbars",
         ])
         .arg(format!("--user-data-dir={}", dir.join("chromium").display()))
         .arg(format!("--screenshot={}", png.display()))
@@ -130,7 +158,10 @@ fn published_scene_arrives_in_viser_and_on_screen() {
         .unwrap_or_else(|e| panic!("{}: {e} — .ci/run installs Chromium", chromium()));
     assert!(png.exists(), "no screenshot: {}", String::from_utf8_lossy(&out.stderr));
     let img = image::open(&png).unwrap().to_rgb8();
-    let reddish = img.pixels().filter(|p| p[0] > 70 && u16::from(p[0]) > 2 * u16::from(p[1]).max(u16::from(p[2]))).count();
+    let reddish = img
+        .pixels()
+        .filter(|p| p[0] > 70 && u16::from(p[0]) > 2 * u16::from(p[1]).max(u16::from(p[2])))
+        .count();
     let distinct: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
     assert!(distinct.len() > 50, "blank screenshot ({} colours)", distinct.len());
     assert!(reddish > 300, "the truck cab is not on screen ({reddish} red pixels); see {}", png.display());
@@ -147,8 +178,18 @@ fn latency_of_1000_state_messages_on_loopback() {
     let latency = dir.join("latency.json");
     let bridge = Bridge::start(&dir, &endpoint, free_port(), &["--latency-out", latency.to_str().unwrap()]);
     publish(&[
-        "--scenario", "none", "--goal-xyz", "3,5,1.5", "--planners", "vpsto-net", "--endpoint", &endpoint, "--count",
-        "1000", "--rate", "200",
+        "--scenario",
+        "none",
+        "--goal-xyz",
+        "3,5,1.5",
+        "--planners",
+        "vpsto-net",
+        "--endpoint",
+        &endpoint,
+        "--count",
+        "1000",
+        "--rate",
+        "200",
     ]);
     bridge.wait_for(Duration::from_secs(20), |s| s["counts"]["state"].as_u64() == Some(1000));
     let start = Instant::now();

@@ -32,7 +32,10 @@ fn scratch(name: &str) -> PathBuf {
 fn read_rrd(path: &Path) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/rerun/read_rrd.py");
     let out = Command::new(python()).arg(&script).arg(path).output().unwrap_or_else(|e| {
-        panic!("{}: {e} — run .ci/run once (it creates .venv from tests/requirements.txt)", python().display())
+        panic!(
+            "{}: {e} — run .ci/run once (it creates .venv from tests/requirements.txt)",
+            python().display()
+        )
     });
     assert!(out.status.success(), "read_rrd.py: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
@@ -41,7 +44,8 @@ fn read_rrd(path: &Path) -> Value {
 /// `rerun rrd verify` (the CLI shipped with the SDK) accepts the file.
 fn verify_rrd(path: &Path) {
     let rerun = python().with_file_name("rerun");
-    let out = Command::new(&rerun).args(["rrd", "verify"]).arg(path).output().expect("rerun CLI from the venv");
+    let out =
+        Command::new(&rerun).args(["rrd", "verify"]).arg(path).output().expect("rerun CLI from the venv");
     assert!(
         out.status.success(),
         "rerun rrd verify: {}{}",
@@ -82,7 +86,9 @@ fn record_holds_scene_cranes_plots_and_text_readable_by_the_rerun_sdk() {
     let entities = file["entities"].as_object().unwrap();
 
     // The static scene: seven truck boxes and a ground slab, no wall in `none`.
-    for name in ["cab", "bed", "left_stake_wall", "right_stake_wall", "headboard", "outrigger_beam", "crane_pedestal"] {
+    for name in
+        ["cab", "bed", "left_stake_wall", "right_stake_wall", "headboard", "outrigger_beam", "crane_pedestal"]
+    {
         let e = &entities[&format!("/world/scene/truck/{name}")];
         assert!(e["static_rows"].as_u64().unwrap() >= 1, "{name}");
     }
@@ -135,7 +141,12 @@ fn record_holds_scene_cranes_plots_and_text_readable_by_the_rerun_sdk() {
             let values = scalars(e);
             for k in [0, samples / 2, samples - 1] {
                 let want = q[k][j].as_f64().unwrap();
-                assert!((values[k] - want).abs() < 1e-12, "{planner} q{} at {k}: {} vs {want}", j + 1, values[k]);
+                assert!(
+                    (values[k] - want).abs() < 1e-12,
+                    "{planner} q{} at {k}: {} vs {want}",
+                    j + 1,
+                    values[k]
+                );
             }
         }
         let qd7 = scalars(&entities[&format!("/plots/{planner}/qd/qd7")]);
@@ -182,10 +193,21 @@ fn plan_writes_a_recording_and_batches_name_their_runs() {
     // no control net yet, which is skipped with a note rather than failing.
     let batch = dir.join("batch.rrd");
     let report = ok_json(&[
-        "--json", "record", "--scenario", "wall", "--goals", "3", "--seed", "7", "--planners", "vpsto-net,oc-net",
-        "--out", batch.to_str().unwrap(),
+        "--json",
+        "record",
+        "--scenario",
+        "wall",
+        "--goals",
+        "3",
+        "--seed",
+        "7",
+        "--planners",
+        "vpsto-net,oc-net",
+        "--out",
+        batch.to_str().unwrap(),
     ]);
-    let names: Vec<&str> = report["runs"].as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> =
+        report["runs"].as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["vpsto-net-g00", "vpsto-net-g01", "vpsto-net-g02"], "{report}");
     assert_eq!(report["skipped"][0]["planner"], "oc-net", "{report}");
     let file = read_rrd(&batch);

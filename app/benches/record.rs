@@ -32,7 +32,12 @@ fn motion(model: &Model, goal: ActuatedVector, seconds: f64) -> Trajectory {
 
 fn bench(c: &mut Criterion) {
     let model = Model::default_crane();
-    let scenario = Scenario { name: "bench".into(), start_qa: None, goal_qa: None, obstacles: Obstacles::Wall { height: 1.5 } };
+    let scenario = Scenario {
+        name: "bench".into(),
+        start_qa: None,
+        goal_qa: None,
+        obstacles: Obstacles::Wall { height: 1.5 },
+    };
     let goal_a = ActuatedVector::from([1.2, 0.1, -0.3, 0.8, 0.0]);
     let goal_b = ActuatedVector::from([2.0, -0.1, -0.5, 1.2, 0.5]);
     let (ta, tb) = (motion(&model, goal_a, 10.0), motion(&model, goal_b, 10.0));

@@ -127,7 +127,7 @@ class Bridge:
         if len(path) >= 2:
             segments = np.stack([path[:-1], path[1:]], axis=1)
             name = f"/paths/{planner}"
-            self.nodes[name] = self.server.scene.add_line_segments(name, points=segments, colors=color, line_width=3.0)
+            self.nodes[name] = self.server.scene.add_line_segments(name, points=segments, colors=color, thickness=0.04)
         if doc.get("goal") is not None:
             name = f"/goals/{planner}"
             self.nodes[name] = self.server.scene.add_icosphere(
@@ -150,7 +150,7 @@ class Bridge:
             chain = np.asarray(doc["chain"], dtype=np.float32)
             name = f"/crane/{planner}/links"
             self.nodes[name] = self.server.scene.add_line_segments(
-                name, points=np.stack([chain[:-1], chain[1:]], axis=1), colors=color, line_width=4.0)
+                name, points=np.stack([chain[:-1], chain[1:]], axis=1), colors=color, thickness=0.06)
 
     def status(self) -> dict:
         with self.lock:
@@ -200,6 +200,9 @@ def main(argv=None) -> int:
 
     server = viser.ViserServer(host=args.host, port=args.port)
     server.scene.set_up_direction("+z")
+    # Behind and above the crane, looking across the truck into the work area.
+    server.initial_camera.position = (-9.0, -8.0, 9.0)
+    server.initial_camera.look_at = (3.0, 2.5, 1.0)
     bridge = Bridge(server, args.latency_count if args.latency_out else 0)
     try:
         session = zenoh.open(zenoh_config(args.endpoint, listen=not args.connect))

@@ -11,8 +11,8 @@ use craneplan_app::publish::{
     DEFAULT_ENDPOINT, Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload,
 };
 use serde_json::json;
-use std::time::{Duration, Instant};
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 #[derive(Debug, clap::Args)]
 pub struct PublishArgs {
@@ -68,7 +68,9 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
         match planning::run(m, kind, &p, a.seed, NetworkChoice::Shipped, &RunControl::default()) {
             Ok(o) if !o.trajectory.is_empty() => runs.push((kind, o.trajectory)),
             Ok(_) => skipped.push(json!({ "planner": kind.name(), "reason": "empty trajectory" })),
-            Err(e) if kind.policy().is_some() => skipped.push(json!({ "planner": kind.name(), "reason": format!("{e:#}") })),
+            Err(e) if kind.policy().is_some() => {
+                skipped.push(json!({ "planner": kind.name(), "reason": format!("{e:#}") }))
+            }
             Err(e) => return Err(e.context(format!("planner {}", kind.name()))),
         }
     }

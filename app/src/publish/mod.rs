@@ -74,7 +74,8 @@ pub fn check_endpoint(endpoint: &str) -> Result<()> {
         .rsplit_once(':')
         .with_context(|| format!("endpoint '{endpoint}': expected tcp/HOST:PORT, e.g. {DEFAULT_ENDPOINT}"))?;
     anyhow::ensure!(!host.is_empty(), "endpoint '{endpoint}': the host is empty");
-    port.parse::<u16>().map_err(|_| anyhow!("endpoint '{endpoint}': port '{port}' is not a number 0–65535"))?;
+    port.parse::<u16>()
+        .map_err(|_| anyhow!("endpoint '{endpoint}': port '{port}' is not a number 0–65535"))?;
     Ok(())
 }
 
@@ -121,7 +122,12 @@ pub fn scene_payload(model: &Model, scenario: &Scenario) -> Value {
 }
 
 /// The trajectory document (`craneplan.live-trajectory/1`).
-pub fn trajectory_payload(model: &Model, planner: &str, traj: &Trajectory, goal_qa: Option<&ActuatedVector>) -> Value {
+pub fn trajectory_payload(
+    model: &Model,
+    planner: &str,
+    traj: &Trajectory,
+    goal_qa: Option<&ActuatedVector>,
+) -> Value {
     let mut data = Data::new(model);
     let gripper: Vec<[f64; 3]> = traj
         .q
@@ -203,13 +209,18 @@ impl Publisher {
         let session = zenoh::open(config(endpoint, role)?)
             .wait()
             .map_err(|e| anyhow!("cannot open a zenoh session on {endpoint}: {e}"))?;
-        let scene = session.declare_publisher(SCENE_KEY).wait().map_err(|e| anyhow!("zenoh publisher: {e}"))?;
+        let scene =
+            session.declare_publisher(SCENE_KEY).wait().map_err(|e| anyhow!("zenoh publisher: {e}"))?;
         Ok(Publisher { session, scene, keys: BTreeMap::new() })
     }
 
     fn publisher(&mut self, key: String) -> Result<&zenoh::pubsub::Publisher<'static>> {
         if !self.keys.contains_key(&key) {
-            let p = self.session.declare_publisher(key.clone()).wait().map_err(|e| anyhow!("zenoh publisher {key}: {e}"))?;
+            let p = self
+                .session
+                .declare_publisher(key.clone())
+                .wait()
+                .map_err(|e| anyhow!("zenoh publisher {key}: {e}"))?;
             self.keys.insert(key.clone(), p);
         }
         Ok(&self.keys[&key])
@@ -252,7 +263,8 @@ mod tests {
     #[test]
     fn endpoints_are_checked() {
         assert!(check_endpoint("tcp/127.0.0.1:7447").is_ok());
-        for bad in ["udp/127.0.0.1:1", "tcp/127.0.0.1", "tcp/:7447", "tcp/127.0.0.1:99999", "127.0.0.1:7447"] {
+        for bad in ["udp/127.0.0.1:1", "tcp/127.0.0.1", "tcp/:7447", "tcp/127.0.0.1:99999", "127.0.0.1:7447"]
+        {
             assert!(check_endpoint(bad).is_err(), "{bad}");
         }
     }

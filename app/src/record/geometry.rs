@@ -49,9 +49,12 @@ impl LinkShape {
     /// The shape at telescope extension `q4` (m), body frame.
     pub fn pose(&self, q4: f64) -> ShapePose {
         match &self.kind {
-            LinkShapeKind::Box { center, rotation, half_extents } => {
-                ShapePose { center: *center, rotation: *rotation, half_extents: *half_extents, is_cylinder: false }
-            }
+            LinkShapeKind::Box { center, rotation, half_extents } => ShapePose {
+                center: *center,
+                rotation: *rotation,
+                half_extents: *half_extents,
+                is_cylinder: false,
+            },
             LinkShapeKind::Cylinder { from, to, to_per_q4, radius } => {
                 let (center, rotation, length) = segment_pose(from, &(to + to_per_q4 * q4));
                 ShapePose {
@@ -94,9 +97,11 @@ pub fn crane_shapes(model: &Model) -> Vec<LinkShape> {
             let body = frame.body?;
             let (r, t) = (frame.placement.rot, frame.placement.trans);
             let kind = match &cb.shape {
-                CollisionShape::Box { center, half_extents } => {
-                    LinkShapeKind::Box { center: r * center + t, rotation: quat(&r), half_extents: *half_extents }
-                }
+                CollisionShape::Box { center, half_extents } => LinkShapeKind::Box {
+                    center: r * center + t,
+                    rotation: quat(&r),
+                    half_extents: *half_extents,
+                },
                 CollisionShape::Cylinder { from, to, to_per_q4, radius } => LinkShapeKind::Cylinder {
                     from: r * from + t,
                     to: r * to + t,

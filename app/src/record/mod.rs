@@ -28,7 +28,9 @@ use craneplan::planners::validation::Validation;
 use craneplan::scene::Scenario;
 use geometry::{ShapePose, body_paths, child_joint_origins, crane_shapes, scene_shapes};
 use nalgebra::{UnitQuaternion, Vector3};
-use rerun::blueprint::{Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, Tabs, TimeSeriesView, Vertical};
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, Tabs, TimeSeriesView, Vertical,
+};
 use rerun::{RecordingStream, TimeColumn};
 use std::path::Path;
 
@@ -72,7 +74,12 @@ pub fn save(model: &Model, scenario: &Scenario, runs: &[Run], path: &Path) -> Re
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    anyhow::ensure!(dir.is_dir(), "cannot write the recording {}: folder {} does not exist", path.display(), dir.display());
+    anyhow::ensure!(
+        dir.is_dir(),
+        "cannot write the recording {}: folder {} does not exist",
+        path.display(),
+        dir.display()
+    );
     let name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?;
     let tmp = dir.join(format!(".{}.{}.part", name.to_string_lossy(), std::process::id()));
     let result = (|| {
@@ -97,7 +104,7 @@ pub fn check_names(runs: &[Run]) -> Result<()> {
     for (i, r) in runs.iter().enumerate() {
         let ok = !r.name.is_empty()
             && r.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            && !matches!(r.name, "scene");
+            && r.name != "scene";
         anyhow::ensure!(ok, "run name '{}': use letters, digits, '-' and '_' (and not 'scene')", r.name);
         anyhow::ensure!(!runs[..i].iter().any(|o| o.name == r.name), "run name '{}' given twice", r.name);
         anyhow::ensure!(!r.trajectory.is_empty(), "run '{}' has an empty trajectory", r.name);
@@ -157,11 +164,14 @@ fn log_scene(rec: &RecordingStream, scenario: &Scenario) -> Result<()> {
         let rotation = quat(&s.pose.rotation);
         let color = scene_color(s.kind);
         if s.is_cylinder {
-            let shape = rerun::Cylinders3D::from_lengths_and_radii([2.0 * s.half_extents.z as f32], [s.half_extents.x as f32])
-                .with_centers([center])
-                .with_quaternions([rotation])
-                .with_colors([color])
-                .with_fill_mode(rerun::FillMode::Solid);
+            let shape = rerun::Cylinders3D::from_lengths_and_radii(
+                [2.0 * s.half_extents.z as f32],
+                [s.half_extents.x as f32],
+            )
+            .with_centers([center])
+            .with_quaternions([rotation])
+            .with_colors([color])
+            .with_fill_mode(rerun::FillMode::Solid);
             rec.log_static(path, &shape)?;
         } else {
             let shape = rerun::Boxes3D::from_centers_and_half_sizes([center], [f3(&s.half_extents)])
@@ -174,7 +184,10 @@ fn log_scene(rec: &RecordingStream, scenario: &Scenario) -> Result<()> {
     let text = serde_json::to_string_pretty(scenario).unwrap_or_default();
     rec.log_static(
         "info/scenario",
-        &rerun::TextDocument::from_markdown(format!("## Scenario `{}`\n\n```json\n{text}\n```\n", scenario.name)),
+        &rerun::TextDocument::from_markdown(format!(
+            "## Scenario `{}`\n\n```json\n{text}\n```\n",
+            scenario.name
+        )),
     )?;
     Ok(())
 }
@@ -205,21 +218,20 @@ fn log_run(rec: &RecordingStream, model: &Model, scenario: &Scenario, run: &Run,
         energy.push(grapple_energy(model, &mut data, q, qd).normalized);
         forward_kinematics(model, &mut data, q);
         gripper.push(f3(&gripper_position(model, &data)));
-        for b in 0..nb {
-            let m = &data.parent_m_body[b];
-            translations[b].push(f3(&m.trans));
-            rotations[b].push(quat(&UnitQuaternion::from_rotation_matrix(
-                &nalgebra::Rotation3::from_matrix_unchecked(m.rot),
-            )));
+        for ((t, r), m) in translations.iter_mut().zip(rotations.iter_mut()).zip(&data.parent_m_body) {
+            t.push(f3(&m.trans));
+            r.push(quat(&UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+                m.rot,
+            ))));
         }
     }
 
     // The crane: joint transforms per body, static shapes in the body frames.
-    for b in 0..nb {
-        let path = format!("{crane}/{}", paths[b]);
+    for (b, ((body_path, t), r)) in paths.iter().zip(&translations).zip(&rotations).enumerate() {
+        let path = format!("{crane}/{body_path}");
         let transform = rerun::Transform3D::update_fields()
-            .with_many_translation(translations[b].iter().copied())
-            .with_many_quaternion(rotations[b].iter().copied());
+            .with_many_translation(t.iter().copied())
+            .with_many_quaternion(r.iter().cloned());
         rec.send_columns(path.as_str(), [time_col()], transform.columns_of_unit_batches()?)?;
         let children = child_joint_origins(model, b);
         if !children.is_empty() {
@@ -251,11 +263,14 @@ fn log_run(rec: &RecordingStream, model: &Model, scenario: &Scenario, run: &Run,
         } else {
             let p = shape.pose(0.0);
             if p.is_cylinder {
-                let cyl = rerun::Cylinders3D::from_lengths_and_radii([2.0 * p.half_extents.z as f32], [p.half_extents.x as f32])
-                    .with_centers([f3(&p.center)])
-                    .with_quaternions([quat(&p.rotation)])
-                    .with_colors([color])
-                    .with_fill_mode(rerun::FillMode::Solid);
+                let cyl = rerun::Cylinders3D::from_lengths_and_radii(
+                    [2.0 * p.half_extents.z as f32],
+                    [p.half_extents.x as f32],
+                )
+                .with_centers([f3(&p.center)])
+                .with_quaternions([quat(&p.rotation)])
+                .with_colors([color])
+                .with_fill_mode(rerun::FillMode::Solid);
                 rec.log_static(path, &cyl)?;
             } else {
                 let bx = rerun::Boxes3D::from_centers_and_half_sizes([f3(&p.center)], [f3(&p.half_extents)])
@@ -309,11 +324,17 @@ fn log_run(rec: &RecordingStream, model: &Model, scenario: &Scenario, run: &Run,
         let text = serde_json::to_string_pretty(settings).unwrap_or_default();
         rec.log_static(
             format!("info/{}/settings", run.name),
-            &rerun::TextDocument::from_markdown(format!("## {} settings\n\n```json\n{text}\n```\n", run.name)),
+            &rerun::TextDocument::from_markdown(format!(
+                "## {} settings\n\n```json\n{text}\n```\n",
+                run.name
+            )),
         )?;
     }
     if let Some(v) = run.validation {
-        rec.log_static(format!("info/{}/validation", run.name), &rerun::TextDocument::from_markdown(validation_markdown(run.name, traj, v)))?;
+        rec.log_static(
+            format!("info/{}/validation", run.name),
+            &rerun::TextDocument::from_markdown(validation_markdown(run.name, traj, v)),
+        )?;
     }
     Ok(())
 }
@@ -346,11 +367,17 @@ pub fn blueprint(runs: &[Run]) -> Blueprint {
         .map(|r| {
             let p = format!("plots/{}", r.name);
             let mut views: Vec<ContainerLike> = vec![
-                TimeSeriesView::new(format!("{} joint positions", r.name)).with_origin(format!("{p}/q")).into(),
-                TimeSeriesView::new(format!("{} joint velocities", r.name)).with_origin(format!("{p}/qd")).into(),
+                TimeSeriesView::new(format!("{} joint positions", r.name))
+                    .with_origin(format!("{p}/q"))
+                    .into(),
+                TimeSeriesView::new(format!("{} joint velocities", r.name))
+                    .with_origin(format!("{p}/qd"))
+                    .into(),
             ];
             if r.trajectory.u.is_some() {
-                views.push(TimeSeriesView::new(format!("{} controls", r.name)).with_origin(format!("{p}/u")).into());
+                views.push(
+                    TimeSeriesView::new(format!("{} controls", r.name)).with_origin(format!("{p}/u")).into(),
+                );
             }
             views.push(
                 TimeSeriesView::new(format!("{} clearance, energy", r.name))
@@ -362,7 +389,9 @@ pub fn blueprint(runs: &[Run]) -> Blueprint {
         })
         .collect();
     let view3d = Spatial3DView::new("crane").with_origin("world");
-    Blueprint::new(Horizontal::new([view3d.into(), Tabs::new(tabs).into()]).with_column_shares([0.55f32, 0.45]))
+    Blueprint::new(
+        Horizontal::new([view3d.into(), Tabs::new(tabs).into()]).with_column_shares([0.55f32, 0.45]),
+    )
 }
 
 fn send_blueprint(rec: &RecordingStream, runs: &[Run]) -> Result<()> {

@@ -47,7 +47,8 @@ impl Default for Review {
 
 pub fn show(ui: &mut egui::Ui, state: &mut State) {
     let id = ui.id().with("review-panel");
-    let shared: Arc<Mutex<Review>> = ui.data_mut(|d| d.get_temp_mut_or_default::<Arc<Mutex<Review>>>(id).clone());
+    let shared: Arc<Mutex<Review>> =
+        ui.data_mut(|d| d.get_temp_mut_or_default::<Arc<Mutex<Review>>>(id).clone());
     let Ok(mut review) = shared.lock() else { return };
     ui.heading("Review");
     let have_runs = !state.results.is_empty();
@@ -87,11 +88,8 @@ fn save(state: &State, path: &Path) -> Result<usize, String> {
     let scenario = state.scenario();
     let mut checker = CollisionChecker::new(m, &scenario.scene());
     let goal = state.goal.qa;
-    let validations: Vec<_> = state
-        .results
-        .iter()
-        .map(|r| goal.map(|g| validate(m, &mut checker, &r.trajectory, &g)))
-        .collect();
+    let validations: Vec<_> =
+        state.results.iter().map(|r| goal.map(|g| validate(m, &mut checker, &r.trajectory, &g))).collect();
     let runs: Vec<Run> = state
         .results
         .iter()
