@@ -67,6 +67,9 @@ class Bridge:
         self.latency_done = threading.Event()
         self.max_clients = 0
         self.last_error = ""
+        # Newest state per planner, drawn by `draw_loop`: the zenoh callback stays short, so
+        # a slow browser or a busy machine drops frames instead of queueing them.
+        self.latest: dict[str, dict] = {}
 
     # -- zenoh callback (zenoh's thread) ------------------------------------------------
     def on_sample(self, sample: zenoh.Sample) -> None:
@@ -87,7 +90,7 @@ class Bridge:
                         self.latencies_ns.append(received_ns - int(doc["sent_ns"]))
                         if len(self.latencies_ns) == self.latency_count:
                             self.latency_done.set()
-                    self.show_state(doc)
+                    self.latest[doc["planner"]] = doc
                     self.counts["state"] += 1
                 else:
                     self.counts["rejected"] += 1
@@ -152,6 +155,20 @@ class Bridge:
             self.nodes[name] = self.server.scene.add_line_segments(
                 name, points=np.stack([chain[:-1], chain[1:]], axis=1), colors=color, thickness=0.06)
 
+    def draw_latest(self) -> None:
+        with self.lock:
+            pending, self.latest = self.latest, {}
+            try:
+                for doc in pending.values():
+                    self.show_state(doc)
+            except Exception as e:
+                self.counts["rejected"] += 1
+                self.last_error = f"state: {e!r}"
+
+    def draw_loop(self, stop: threading.Event, hz: float) -> None:
+        while not stop.wait(1.0 / hz):
+            self.draw_latest()
+
     def status(self) -> dict:
         with self.lock:
             self.max_clients = max(self.max_clients, len(self.server.get_clients()))
@@ -192,6 +209,7 @@ def main(argv=None) -> int:
     ap.add_argument("--status", help="keep a JSON status file here (scene-tree nodes, message counts)")
     ap.add_argument("--latency-out", help="after --latency-count state messages, write their latency (JSON) here")
     ap.add_argument("--latency-count", type=int, default=1000)
+    ap.add_argument("--fps", type=float, default=30.0, help="crane updates per second sent to the browser")
     ap.add_argument("--exit-after", type=float, help="stop after this many seconds")
     args = ap.parse_args(argv)
     if not args.endpoint.startswith("tcp/") or ":" not in args.endpoint[4:]:
@@ -215,6 +233,8 @@ def main(argv=None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
+    drawer = threading.Thread(target=bridge.draw_loop, args=(stop, args.fps), daemon=True)
+    drawer.start()
     started = time.monotonic()
     latency_written = False
     while not stop.is_set():
@@ -229,6 +249,9 @@ def main(argv=None) -> int:
             latency_written = True
         if args.exit_after is not None and time.monotonic() - started > args.exit_after:
             break
+    stop.set()
+    drawer.join(timeout=2.0)
+    bridge.draw_latest()
     if args.status:
         write_json(args.status, bridge.status())
     subscriber.undeclare()

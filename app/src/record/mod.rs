@@ -231,7 +231,7 @@ fn log_run(rec: &RecordingStream, model: &Model, scenario: &Scenario, run: &Run,
         let path = format!("{crane}/{body_path}");
         let transform = rerun::Transform3D::update_fields()
             .with_many_translation(t.iter().copied())
-            .with_many_quaternion(r.iter().cloned());
+            .with_many_quaternion(r.iter().copied());
         rec.send_columns(path.as_str(), [time_col()], transform.columns_of_unit_batches()?)?;
         let children = child_joint_origins(model, b);
         if !children.is_empty() {
