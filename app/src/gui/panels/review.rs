@@ -50,7 +50,16 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     let shared: Arc<Mutex<Review>> =
         ui.data_mut(|d| d.get_temp_mut_or_default::<Arc<Mutex<Review>>>(id).clone());
     let Ok(mut review) = shared.lock() else { return };
-    ui.heading("Review");
+    // Publishing goes on while the section is collapsed.
+    #[cfg(feature = "publish")]
+    if let Err(e) = publish_changes(state, &mut review.publish) {
+        review.message = Some((false, e));
+    }
+    // Collapsed by default: the review tools are secondary to planning.
+    egui::CollapsingHeader::new("Review").default_open(false).show(ui, |ui| body(ui, state, &mut review));
+}
+
+fn body(ui: &mut egui::Ui, state: &State, review: &mut Review) {
     let have_runs = !state.results.is_empty();
     ui.horizontal(|ui| {
         ui.label("File");
@@ -72,7 +81,19 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
         ui.weak("plan first: the recording holds the planned runs");
     }
     #[cfg(feature = "publish")]
-    publish_ui(ui, state, &mut review.publish);
+    {
+        let p = &mut review.publish;
+        ui.horizontal(|ui| {
+            if ui.checkbox(&mut p.on, "Publish on zenoh").changed() && !p.on {
+                p.session = None;
+                p.sent = None;
+            }
+            ui.add_enabled(!p.on, egui::TextEdit::singleline(&mut p.endpoint).desired_width(160.0));
+        });
+        if p.on && p.session.is_some() {
+            ui.weak(format!("scene and {} runs on {} (viser_bridge.py)", state.results.len(), p.endpoint));
+        }
+    }
     match &review.message {
         Some((true, m)) => {
             ui.label(m);
@@ -125,43 +146,30 @@ fn open_in_rerun(state: &State) -> (bool, String) {
     }
 }
 
+/// Send the scene and the runs when the workbench state changed (and the toggle is on).
 #[cfg(feature = "publish")]
-fn publish_ui(ui: &mut egui::Ui, state: &State, p: &mut Publish) {
+fn publish_changes(state: &State, p: &mut Publish) -> Result<(), String> {
     use crate::publish::{Publisher, Role, check_endpoint, scene_payload, trajectory_payload};
-    ui.horizontal(|ui| {
-        ui.checkbox(&mut p.on, "Publish on zenoh");
-        ui.add_enabled(!p.on, egui::TextEdit::singleline(&mut p.endpoint).desired_width(160.0));
-    });
-    if !p.on {
-        p.session = None;
-        p.sent = None;
-        return;
+    if !p.on || p.sent == Some(state.revision) {
+        return Ok(());
     }
     if p.session.is_none() {
         let opened = check_endpoint(&p.endpoint).and_then(|()| Publisher::open(&p.endpoint, Role::Connect));
         match opened {
             Ok(s) => p.session = Some(s),
             Err(e) => {
-                super::problem(ui, &format!("{e:#}"));
                 p.on = false;
-                return;
+                return Err(format!("{e:#}"));
             }
         }
     }
-    let Some(session) = p.session.as_mut() else { return };
-    if p.sent != Some(state.revision) {
-        let m = &*state.model;
-        let mut result = session.put_scene(&scene_payload(m, &state.scenario()));
-        for r in &state.results {
-            if result.is_ok() {
-                let doc = trajectory_payload(m, r.planner.name(), &r.trajectory, state.goal.qa.as_ref());
-                result = session.put_trajectory(r.planner.name(), &doc);
-            }
-        }
-        match result {
-            Ok(()) => p.sent = Some(state.revision),
-            Err(e) => super::problem(ui, &format!("{e:#}")),
-        }
+    let Some(session) = p.session.as_mut() else { return Ok(()) };
+    let m = &*state.model;
+    session.put_scene(&scene_payload(m, &state.scenario())).map_err(|e| format!("{e:#}"))?;
+    for r in &state.results {
+        let doc = trajectory_payload(m, r.planner.name(), &r.trajectory, state.goal.qa.as_ref());
+        session.put_trajectory(r.planner.name(), &doc).map_err(|e| format!("{e:#}"))?;
     }
-    ui.weak(format!("scene and {} runs on {} (viser_bridge.py)", state.results.len(), p.endpoint));
+    p.sent = Some(state.revision);
+    Ok(())
 }
