@@ -133,7 +133,11 @@ fn open_in_rerun(state: &State) -> (bool, String) {
         return (false, e);
     }
     match std::process::Command::new("rerun").arg(&path).spawn() {
-        Ok(_) => (true, format!("opened {} in Rerun", path.display())),
+        Ok(mut child) => {
+            // Reap the viewer when it is closed (no zombie), off the UI thread.
+            std::thread::spawn(move || child.wait());
+            (true, format!("opened {} in Rerun", path.display()))
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
             false,
             format!(
