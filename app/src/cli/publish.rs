@@ -5,7 +5,7 @@
 use super::plan::{ProblemArgs, problem};
 use super::{Globals, print_json};
 use anyhow::{Result, bail};
-use craneplan::planners::RunControl;
+use craneplan::planners::{RunControl, Trajectory};
 use craneplan_app::planning::{self, NetworkChoice, PlannerKind};
 use craneplan_app::publish::{
     DEFAULT_ENDPOINT, Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload,
@@ -50,8 +50,8 @@ pub struct PublishArgs {
 pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
     let m = &g.model;
     check_endpoint(&a.endpoint)?;
-    if !(a.wait.is_finite() && a.wait >= 0.0) {
-        bail!("--wait: give a number of seconds >= 0");
+    if !(a.wait.is_finite() && (0.0..=3600.0).contains(&a.wait)) {
+        bail!("--wait: give a number of seconds in [0, 3600], got {}", a.wait);
     }
     if let Some(r) = a.rate
         && !(r.is_finite() && r > 0.0 && r <= 10_000.0)
@@ -59,7 +59,7 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
         bail!("--rate: give messages per second in (0, 10000], got {r}");
     }
     let p = problem(g, &a.problem)?;
-    let mut runs = Vec::new();
+    let mut runs: Vec<(PlannerKind, Trajectory)> = Vec::new();
     let mut skipped = Vec::new();
     for &kind in &a.planners {
         if runs.iter().any(|(k, _)| *k == kind) {
