@@ -77,7 +77,7 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
             let mut sampler = GoalSampler::new(m, &scene, a.seed);
             let mut data = Data::new(m);
             (0..n)
-                .map(|_| {
+                .map(|_| -> Result<Problem> {
                     let goal_qa = sampler.sample().context("sampling goals")?;
                     forward_kinematics(m, &mut data, &hanging_configuration(m, &goal_qa));
                     let goal_gripper = gripper_position(m, &data);

@@ -82,21 +82,25 @@ pub fn save(model: &Model, scenario: &Scenario, runs: &[Run], path: &Path) -> Re
     );
     let name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?;
     let tmp = dir.join(format!(".{}.{}.part", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let rec = rerun::RecordingStreamBuilder::new(APP_ID)
-            .save(&tmp)
-            .with_context(|| format!("cannot write the recording {}", path.display()))?;
-        let summary = log(&rec, model, scenario, runs)?;
-        send_blueprint(&rec, runs)?;
-        rec.flush_blocking().with_context(|| format!("writing {}", path.display()))?;
-        drop(rec);
-        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-        Ok(summary)
-    })();
+    let result = write_via(&tmp, path, model, scenario, runs);
     if result.is_err() {
         std::fs::remove_file(&tmp).ok();
     }
     result
+}
+
+/// Record into `tmp`, then rename it to `path`.
+fn write_via(tmp: &Path, path: &Path, model: &Model, scenario: &Scenario, runs: &[Run]) -> Result<Summary> {
+    let rec = rerun::RecordingStreamBuilder::new(APP_ID)
+        .save(tmp)
+        .with_context(|| format!("cannot write the recording {}", path.display()))?;
+    let summary = log(&rec, model, scenario, runs)?;
+    send_blueprint(&rec, runs)?;
+    rec.flush_blocking().with_context(|| format!("writing {}", path.display()))?;
+    // Dropping the last handle closes the file sink.
+    drop(rec);
+    std::fs::rename(tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(summary)
 }
 
 /// Reject run names that are empty, repeated or not plain entity-path parts.
