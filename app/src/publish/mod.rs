@@ -22,6 +22,7 @@ use craneplan::scene::Scenario;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use zenoh::Wait;
 
@@ -96,9 +97,9 @@ pub fn scene_payload(model: &Model, scenario: &Scenario) -> Value {
     let obstacles: Vec<Value> = scene_shapes(&scenario.scene())
         .iter()
         .map(|s| {
+            let shape = if s.is_cylinder { "cylinder" } else { "box" };
             json!({
-                "name": s.name, "kind": s.kind,
-                "shape": if s.is_cylinder { "cylinder" } else { "box" },
+                "name": s.name, "kind": s.kind, "shape": shape,
                 "half_extents": v3(&s.half_extents),
                 "position": v3(&s.pose.translation.vector), "wxyz": wxyz(&s.pose.rotation),
             })
@@ -107,8 +108,8 @@ pub fn scene_payload(model: &Model, scenario: &Scenario) -> Value {
     let crane: Vec<Value> = crane_shapes(model)
         .iter()
         .map(|s| {
-            let p = s.pose(0.0);
-            json!({ "name": s.name, "shape": if p.is_cylinder { "cylinder" } else { "box" },
+            let shape = if s.pose(0.0).is_cylinder { "cylinder" } else { "box" };
+            json!({ "name": s.name, "shape": shape,
                     "link": model.bodies[s.body].name })
         })
         .collect();
@@ -175,7 +176,8 @@ impl StateEncoder {
                 let p = s.pose(q[3]);
                 let w = self.data.world_m_body[s.body].to_isometry();
                 let pose = w * Isometry3::from_parts(p.center.into(), p.rotation);
-                let v = json!({ "shape": if p.is_cylinder { "cylinder" } else { "box" },
+                let shape = if p.is_cylinder { "cylinder" } else { "box" };
+                let v = json!({ "shape": shape,
                                 "position": v3(&pose.translation.vector), "wxyz": wxyz(&pose.rotation),
                                 "half_extents": v3(&p.half_extents) });
                 (s.name.as_str(), v)
@@ -215,15 +217,17 @@ impl Publisher {
     }
 
     fn publisher(&mut self, key: String) -> Result<&zenoh::pubsub::Publisher<'static>> {
-        if !self.keys.contains_key(&key) {
-            let p = self
-                .session
-                .declare_publisher(key.clone())
-                .wait()
-                .map_err(|e| anyhow!("zenoh publisher {key}: {e}"))?;
-            self.keys.insert(key.clone(), p);
+        match self.keys.entry(key) {
+            Entry::Occupied(e) => Ok(e.into_mut()),
+            Entry::Vacant(e) => {
+                let p = self
+                    .session
+                    .declare_publisher(e.key().clone())
+                    .wait()
+                    .map_err(|err| anyhow!("zenoh publisher {}: {err}", e.key()))?;
+                Ok(e.insert(p))
+            }
         }
-        Ok(&self.keys[&key])
     }
 
     /// Wait until a subscriber matches the scene key, at most `timeout`; whether one did.
