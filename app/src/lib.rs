@@ -5,8 +5,9 @@ pub mod export;
 pub mod gui;
 pub mod models;
 pub mod planning;
-#[cfg(feature = "publish")]
+#[cfg(all(feature = "publish", not(target_arch = "wasm32")))]
 pub mod publish;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod record;
 pub mod render;
 #[cfg(target_arch = "wasm32")]

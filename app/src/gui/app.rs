@@ -51,8 +51,12 @@ impl Workbench {
                 panels::files::show(ui, &mut self.state);
                 ui.separator();
                 panels::view::show(ui, &mut self.state);
-                ui.separator();
-                panels::review::show(ui, &mut self.state);
+                // Rerun and zenoh are native-only: the web build has no review section.
+                #[cfg(not(target_arch = "wasm32"))]
+                {
+                    ui.separator();
+                    panels::review::show(ui, &mut self.state);
+                }
             });
         });
         egui::Panel::bottom("status").show(ui, |ui| {

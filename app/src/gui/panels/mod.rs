@@ -6,6 +6,7 @@ pub mod goal;
 pub mod metrics;
 pub mod planners;
 pub mod plots;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod review;
 pub mod scenario;
 pub mod timeline;

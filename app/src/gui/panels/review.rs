@@ -3,9 +3,8 @@
 //! embedded), and publish the scene and the runs on zenoh for the viser bridge.
 
 use super::super::state::State;
+use crate::export::Metrics;
 use crate::record::{self, Run};
-use craneplan::collision::CollisionChecker;
-use craneplan::planners::validation::validate;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -25,8 +24,13 @@ struct Publish {
     on: bool,
     endpoint: String,
     session: Option<crate::publish::Publisher>,
-    /// State revision last published.
+    /// Fingerprint of the scene and runs last published ([`content_key`]).
     sent: Option<u64>,
+    /// Timeline time of the crane states last published, s.
+    sent_time: Option<f64>,
+    /// Sequence number of the next state message.
+    seq: u64,
+    encoder: Option<crate::publish::StateEncoder>,
 }
 
 impl Default for Review {
@@ -40,6 +44,9 @@ impl Default for Review {
                 endpoint: crate::publish::DEFAULT_ENDPOINT.to_string(),
                 session: None,
                 sent: None,
+                sent_time: None,
+                seq: 0,
+                encoder: None,
             },
         }
     }
@@ -87,6 +94,7 @@ fn body(ui: &mut egui::Ui, state: &State, review: &mut Review) {
             if ui.checkbox(&mut p.on, "Publish on zenoh").changed() && !p.on {
                 p.session = None;
                 p.sent = None;
+                p.sent_time = None;
             }
             ui.add_enabled(!p.on, egui::TextEdit::singleline(&mut p.endpoint).desired_width(160.0));
         });
@@ -103,27 +111,30 @@ fn body(ui: &mut egui::Ui, state: &State, review: &mut Review) {
     }
 }
 
-/// Record every planned run of the workbench into `path`; the number of runs.
+/// Record the workbench's current (not stale) runs into `path`; the number of runs.
 fn save(state: &State, path: &Path) -> Result<usize, String> {
     let m = &*state.model;
-    let scenario = state.scenario();
-    let mut checker = CollisionChecker::new(m, &scenario.scene());
-    let goal = state.goal.qa;
-    let validations: Vec<_> =
-        state.results.iter().map(|r| goal.map(|g| validate(m, &mut checker, &r.trajectory, &g))).collect();
-    let runs: Vec<Run> = state
-        .results
+    let fresh: Vec<_> = state.results.iter().filter(|r| !state.is_stale(r)).collect();
+    if fresh.is_empty() {
+        return Err("no current runs: the goal or the obstacles changed since planning (re-run)".into());
+    }
+    // The metrics table's validation where it is done (networks validate on release).
+    let metrics: Vec<Metrics> = fresh
         .iter()
-        .zip(&validations)
-        .map(|(r, v)| Run {
+        .map(|r| r.metrics.unwrap_or_else(|| Metrics::of(m, &r.problem, &r.outcome.trajectory)))
+        .collect();
+    let runs: Vec<Run> = fresh
+        .iter()
+        .zip(&metrics)
+        .map(|(r, metrics)| Run {
             name: r.planner.name(),
-            trajectory: &r.trajectory,
-            goal_qa: goal.as_ref(),
-            validation: v.as_ref(),
-            settings: None,
+            trajectory: &r.outcome.trajectory,
+            goal_qa: Some(&r.problem.goal_qa),
+            validation: Some(&metrics.validation),
+            settings: Some(&r.outcome.settings),
         })
         .collect();
-    record::save(m, &scenario, &runs, path).map(|s| s.runs).map_err(|e| format!("{e:#}"))
+    record::save(m, &fresh[0].problem.scenario, &runs, path).map(|s| s.runs).map_err(|e| format!("{e:#}"))
 }
 
 /// Save to a temporary recording and start the `rerun` viewer on it.
@@ -150,11 +161,28 @@ fn open_in_rerun(state: &State) -> (bool, String) {
     }
 }
 
-/// Send the scene and the runs when the workbench state changed (and the toggle is on).
+/// What the published scene and trajectories depend on: the problem and each result.
+#[cfg(feature = "publish")]
+fn content_key(state: &State) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    state.problem_revision.hash(&mut h);
+    for r in &state.results {
+        (r.planner as usize, r.problem_revision, r.outcome.trajectory.len()).hash(&mut h);
+        r.outcome.compute_time_s.to_bits().hash(&mut h);
+        if let Some(q) = r.outcome.trajectory.q.last() {
+            q.iter().for_each(|x| x.to_bits().hash(&mut h));
+        }
+    }
+    h.finish()
+}
+
+/// With the toggle on: send the scene and the runs when they changed, and the crane
+/// states at the timeline's time whenever it moved (playing or scrubbing).
 #[cfg(feature = "publish")]
 fn publish_changes(state: &State, p: &mut Publish) -> Result<(), String> {
-    use crate::publish::{Publisher, Role, check_endpoint, scene_payload, trajectory_payload};
-    if !p.on || p.sent == Some(state.revision) {
+    use crate::publish::{Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload};
+    if !p.on {
         return Ok(());
     }
     if p.session.is_none() {
@@ -169,11 +197,26 @@ fn publish_changes(state: &State, p: &mut Publish) -> Result<(), String> {
     }
     let Some(session) = p.session.as_mut() else { return Ok(()) };
     let m = &*state.model;
-    session.put_scene(&scene_payload(m, &state.scenario())).map_err(|e| format!("{e:#}"))?;
-    for r in &state.results {
-        let doc = trajectory_payload(m, r.planner.name(), &r.trajectory, state.goal.qa.as_ref());
-        session.put_trajectory(r.planner.name(), &doc).map_err(|e| format!("{e:#}"))?;
+    let key = content_key(state);
+    if p.sent != Some(key) {
+        session.put_scene(&scene_payload(m, &state.scenario())).map_err(|e| format!("{e:#}"))?;
+        for r in &state.results {
+            let doc = trajectory_payload(m, r.planner.name(), &r.outcome.trajectory, Some(&r.problem.goal_qa));
+            session.put_trajectory(r.planner.name(), &doc).map_err(|e| format!("{e:#}"))?;
+        }
+        p.sent = Some(key);
+        p.sent_time = None;
     }
-    p.sent = Some(state.revision);
+    let t = state.timeline.time;
+    if p.sent_time != Some(t) && !state.results.is_empty() {
+        let encoder = p.encoder.get_or_insert_with(|| StateEncoder::new(m));
+        for r in &state.results {
+            let (q, _) = r.outcome.trajectory.sample(t);
+            let doc = encoder.payload(m, r.planner.name(), p.seq, t, &q);
+            session.put_state(r.planner.name(), &doc).map_err(|e| format!("{e:#}"))?;
+        }
+        p.seq += 1;
+        p.sent_time = Some(t);
+    }
     Ok(())
 }
