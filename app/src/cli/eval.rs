@@ -62,10 +62,14 @@ pub struct EvalArgs {
     /// Worker threads for the evaluation (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Also write a Rerun recording of the example problems (the figures' `--examples`):
+    /// one recording per problem, expert and net side by side (`.rrd`, replaced atomically).
+    #[arg(long, value_name = "FILE")]
+    rerun: Option<PathBuf>,
 }
 
-/// One evaluated problem with both trajectories: what the figures draw, and what a
-/// trajectory recorder takes (a `--rerun FILE` recording would be written from this slice).
+/// One evaluated problem with both trajectories: what the figures draw and what the
+/// `--rerun FILE` recording holds.
 #[derive(Clone, Debug)]
 pub struct EvaluatedProblem {
     pub problem: TestProblem,
@@ -138,6 +142,10 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
     let dir = &args.report;
     write_atomic(&dir.join("metrics.csv"), to_csv(&metrics).as_bytes())?;
     let figures = draw_figures(model, &set, &net, args, &evaluated)?;
+    let recording = match &args.rerun {
+        Some(path) => Some(write_recording(model, &set, &source, &examples(&evaluated, args.examples), path)?),
+        None => None,
+    };
     let summary_json = json!({
         "model": source, "test": args.test, "scenario": set.spec.scenario.name(),
         "expert": set.spec.expert.name(), "policy": policy.name(),
@@ -145,6 +153,9 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
         "until_goal": args.until_goal, "crane": crane_name(ctx), "summary": summary,
         "expert_rerun": rerun, "expert_failed_in_test_set": set.expert_failed,
         "missing_shards": set.missing_shards, "figures": figures,
+        "rerun": recording.as_ref().map(|r| json!({
+            "out": args.rerun, "recordings": r.recordings, "runs": r.runs, "time_points": r.time_points,
+        })),
     });
     write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&summary_json)?.as_bytes())?;
     let md = report_markdown(ctx, args, &set, &net, &source, &summary, rerun.as_ref(), &figures);
@@ -176,7 +187,81 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
         );
     }
     println!("wrote {}", dir.join("report.md").display());
+    if let (Some(path), Some(r)) = (&args.rerun, &recording) {
+        println!("wrote {} ({} test problems, {} runs)", path.display(), r.recordings, r.runs);
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--rerun FILE`: per example problem a recording with its scene, the expert's
+/// trajectory (from the test set) and the net's, each densely validated.
+fn write_recording(
+    model: &Model,
+    set: &TestSet,
+    source: &str,
+    examples: &[&EvaluatedProblem],
+    path: &std::path::Path,
+) -> Result<craneplan_app::record::Summary> {
+    use craneplan_app::record::{Recording, Run, save_all};
+    anyhow::ensure!(!examples.is_empty(), "--rerun: no example problems (--examples 0)");
+    let expert = set.spec.expert.name();
+    let net = match set.spec.expert {
+        Expert::Vpsto => PlannerKind::VpstoNet,
+        Expert::Ilqr => PlannerKind::OcNet,
+    }
+    .name();
+    struct Facts {
+        expert: (craneplan::planners::validation::Validation, serde_json::Value),
+        net: (craneplan::planners::validation::Validation, serde_json::Value),
+    }
+    let facts: Vec<Facts> = examples
+        .iter()
+        .map(|e| {
+            let p = &e.problem;
+            let m = &e.metrics;
+            let mut checker = CollisionChecker::new(model, &p.scenario.scene());
+            let expert_facts = json!({
+                "test_problem": p.index, "expert": expert, "test_set": set.spec.scenario.name(),
+                "expert_duration_s": p.expert_duration_s,
+            });
+            let net_facts = json!({
+                "test_problem": p.index, "network": source,
+                "net_duration_s": m.net_duration_s, "relative_duration": m.relative_duration,
+                "net_compute_s": m.net_compute_s, "collided": m.collision.collided,
+                "first_collision_s": m.collision.first_collision_s, "depth_m": m.collision.depth,
+                "goal_gripper_error_m": m.goal.gripper, "final_energy": m.goal.energy,
+            });
+            Facts {
+                expert: (validate(model, &mut checker, &e.expert, &p.goal_qa), expert_facts),
+                net: (validate(model, &mut checker, &e.net, &p.goal_qa), net_facts),
+            }
+        })
+        .collect();
+    let recordings: Vec<Recording> = examples
+        .iter()
+        .zip(&facts)
+        .map(|(e, f)| Recording {
+            name: Some(format!("test problem {}", e.problem.index)),
+            scenario: &e.problem.scenario,
+            runs: vec![
+                Run {
+                    name: expert,
+                    trajectory: &e.expert,
+                    goal_qa: Some(&e.problem.goal_qa),
+                    validation: Some(&f.expert.0),
+                    settings: Some(&f.expert.1),
+                },
+                Run {
+                    name: net,
+                    trajectory: &e.net,
+                    goal_qa: Some(&e.problem.goal_qa),
+                    validation: Some(&f.net.0),
+                    settings: Some(&f.net.1),
+                },
+            ],
+        })
+        .collect();
+    save_all(model, &recordings, path).context("--rerun")
 }
 
 fn progress_bar(hidden: bool, len: u64, what: &str) -> ProgressBar {

@@ -5,12 +5,12 @@
 use super::plan::{ProblemArgs, problem, scenario_with_overrides};
 use super::{Globals, print_json};
 use anyhow::{Context, Result, bail};
-use craneplan::collision::CollisionChecker;
 use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
 use craneplan::model::Data;
 use craneplan::planners::RunControl;
 use craneplan::planners::goals::GoalSampler;
-use craneplan::planners::validation::{Validation, validate};
+use craneplan::planners::validation::Validation;
+use craneplan_app::export::Metrics;
 use craneplan_app::planning::{self, NetworkChoice, PlanOutcome, PlannerKind, Problem};
 use craneplan_app::record::{self, Run};
 use serde_json::json;
@@ -87,7 +87,6 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
         }
     };
     let scenario = problems[0].scenario.clone();
-    let mut checker = CollisionChecker::new(m, &scenario.scene());
     let mut recorded = Vec::new();
     let mut skipped = Vec::new();
     for (k, p) in problems.iter().enumerate() {
@@ -114,7 +113,7 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
                 skipped.push(json!({ "planner": kind.name(), "goal": k, "reason": "empty trajectory" }));
                 continue;
             }
-            let validation = validate(m, &mut checker, &outcome.trajectory, &p.goal_qa);
+            let validation = Metrics::of(m, p, &outcome.trajectory).validation;
             let name = match a.goals {
                 None => kind.name().to_string(),
                 Some(_) => format!("{}-g{:02}", kind.name(), k),

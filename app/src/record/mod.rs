@@ -57,50 +57,76 @@ pub struct Run<'a> {
     pub settings: Option<&'a serde_json::Value>,
 }
 
-/// What a recording holds.
+/// One recording of a file: a scenario and the runs in it.
+#[derive(Clone, Debug)]
+pub struct Recording<'a> {
+    /// Shown in the viewer's recording list (`test problem 12`); `None`: the app id.
+    pub name: Option<String>,
+    pub scenario: &'a Scenario,
+    pub runs: Vec<Run<'a>>,
+}
+
+/// What a file holds.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Summary {
+    pub recordings: usize,
     pub runs: usize,
     /// Samples over all runs (time points of the crane transforms).
     pub time_points: usize,
 }
 
-/// Write `runs` in `scenario` to a new `.rrd` file at `path`. The file is written next to
-/// it under a temporary name and renamed when complete, so an existing recording is only
-/// replaced by a whole new one.
+/// Write `runs` in `scenario` as one recording to a new `.rrd` file at `path` (see
+/// [`save_all`]).
 pub fn save(model: &Model, scenario: &Scenario, runs: &[Run], path: &Path) -> Result<Summary> {
-    check_names(runs)?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    save_all(model, &[Recording { name: None, scenario, runs: runs.to_vec() }], path)
+}
+
+/// Write several recordings (each with its own scene, e.g. the test problems of an
+/// evaluation) into one `.rrd` file at `path`, with one blueprint for all of them (the
+/// viewer lists the recordings; the layout is the same in each). Written atomically
+/// ([`craneplan::io::write_atomic`]): an existing file is only replaced by a whole new one.
+pub fn save_all(model: &Model, recordings: &[Recording], path: &Path) -> Result<Summary> {
+    anyhow::ensure!(!recordings.is_empty(), "nothing to record");
+    for r in recordings {
+        check_names(&r.runs)?;
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     anyhow::ensure!(
         dir.is_dir(),
         "cannot write the recording {}: folder {} does not exist",
         path.display(),
         dir.display()
     );
-    let name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?;
-    let tmp = dir.join(format!(".{}.{}.part", name.to_string_lossy(), std::process::id()));
-    let result = write_via(&tmp, path, model, scenario, runs);
-    if result.is_err() {
-        std::fs::remove_file(&tmp).ok();
-    }
-    result
+    let (bytes, summary) = encode(model, recordings)?;
+    craneplan::io::write_atomic(path, &bytes)
+        .with_context(|| format!("cannot write the recording {}", path.display()))?;
+    Ok(summary)
 }
 
-/// Record into `tmp`, then rename it to `path`.
-fn write_via(tmp: &Path, path: &Path, model: &Model, scenario: &Scenario, runs: &[Run]) -> Result<Summary> {
-    let rec = rerun::RecordingStreamBuilder::new(APP_ID)
-        .save(tmp)
-        .with_context(|| format!("cannot write the recording {}", path.display()))?;
-    let summary = log(&rec, model, scenario, runs)?;
-    send_blueprint(&rec, runs)?;
-    rec.flush_blocking().with_context(|| format!("writing {}", path.display()))?;
-    // Dropping the last handle closes the file sink.
-    drop(rec);
-    std::fs::rename(tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(summary)
+/// The recordings as the bytes of an `.rrd` file (in memory: a few MB for a review).
+pub fn encode(model: &Model, recordings: &[Recording]) -> Result<(Vec<u8>, Summary)> {
+    let mut summary = Summary { recordings: recordings.len(), runs: 0, time_points: 0 };
+    let mut streams = Vec::with_capacity(recordings.len());
+    for (i, r) in recordings.iter().enumerate() {
+        let mut builder = rerun::RecordingStreamBuilder::new(APP_ID);
+        if let Some(name) = &r.name {
+            builder = builder.recording_name(name.clone());
+        }
+        let (rec, storage) = builder.memory().context("opening a Rerun recording stream")?;
+        let s = log(&rec, model, r.scenario, &r.runs)?;
+        summary.runs += s.runs;
+        summary.time_points += s.time_points;
+        if i == 0 {
+            // The blueprint belongs to the application id: one serves every recording.
+            let all: Vec<Run> = recordings.iter().flat_map(|r| r.runs.iter().copied()).collect();
+            send_blueprint(&rec, &all)?;
+        }
+        streams.push((rec, storage));
+    }
+    let storages: Vec<&rerun::sink::MemorySinkStorage> = streams.iter().map(|(_, s)| s).collect();
+    let bytes = rerun::sink::MemorySinkStorage::concat_memory_sinks_as_bytes(&storages)
+        .context("encoding the recording")?;
+    Ok((bytes, summary))
 }
 
 /// Reject run names that are empty, repeated or not plain entity-path parts.
@@ -124,7 +150,7 @@ pub fn log(rec: &RecordingStream, model: &Model, scenario: &Scenario, runs: &[Ru
         log_run(rec, model, scenario, run, color_for(run.name, i))?;
         time_points += run.trajectory.len();
     }
-    Ok(Summary { runs: runs.len(), time_points })
+    Ok(Summary { recordings: 1, runs: runs.len(), time_points })
 }
 
 fn f3(v: &Vector3<f64>) -> [f32; 3] {
@@ -365,9 +391,16 @@ pub fn validation_markdown(name: &str, traj: &Trajectory, v: &Validation) -> Str
 }
 
 /// The viewer layout: the 3D view on the left, per run a tab of joint plots on the right.
+/// Runs of the same name (one per recording of a file) share one tab.
 pub fn blueprint(runs: &[Run]) -> Blueprint {
+    let mut seen: Vec<&str> = Vec::new();
     let tabs: Vec<ContainerLike> = runs
         .iter()
+        .filter(|r| {
+            let new = !seen.contains(&r.name);
+            seen.push(r.name);
+            new
+        })
         .map(|r| {
             let p = format!("plots/{}", r.name);
             let mut views: Vec<ContainerLike> = vec![
