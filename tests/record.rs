@@ -172,6 +172,99 @@ fn record_holds_scene_cranes_plots_and_text_readable_by_the_rerun_sdk() {
     // Controls only for the control network (VP-STO-style planners output none).
     assert!(entities.contains_key("/plots/oc-net/u/u1"));
     assert!(!entities.contains_key("/plots/vpsto-net/u/u1"));
+
+    // The blueprint: the 3D view of `world` beside the joint plots of each run.
+    let blueprints = file["blueprints"].as_array().unwrap();
+    assert_eq!(blueprints.len(), 1);
+    let views: Vec<(String, String)> = blueprints[0]
+        .as_object()
+        .unwrap()
+        .values()
+        .filter(|e| e["components"].get("ViewBlueprint:class_identifier").is_some())
+        .map(|e| {
+            let first = |c: &str| e["components"][c][0][0].as_str().unwrap_or("").to_string();
+            (first("ViewBlueprint:class_identifier"), first("ViewBlueprint:space_origin"))
+        })
+        .collect();
+    assert!(views.contains(&("3D".into(), "world".into())), "{views:?}");
+    for planner in ["vpsto-net", "oc-net"] {
+        assert!(views.contains(&("TimeSeries".into(), format!("plots/{planner}/q"))), "{views:?}");
+    }
+    assert!(views.contains(&("TimeSeries".into(), "plots/oc-net/u".into())), "{views:?}");
+    assert!(!views.contains(&("TimeSeries".into(), "plots/vpsto-net/u".into())), "{views:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `eval --rerun`: one recording per example test problem, each with its own scene and the
+/// expert's and the net's runs; time points as the report's durations say.
+#[test]
+fn eval_writes_one_recording_per_example_problem() {
+    let dir = scratch("eval");
+    let (set, report, rrd) = (dir.join("set"), dir.join("report"), dir.join("eval.rrd"));
+    let out = craneplan(&[
+        "generate",
+        "--scenario",
+        "none",
+        "--expert",
+        "vpsto",
+        "--count",
+        "2",
+        "--seed",
+        "5",
+        "--out",
+        set.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary = ok_json(&[
+        "--json",
+        "eval",
+        "--test",
+        set.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--examples",
+        "2",
+        "--rerun",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(summary["rerun"]["recordings"], 2, "{summary}");
+    assert_eq!(summary["rerun"]["runs"], 4, "{summary}");
+    verify_rrd(&rrd);
+    let file = read_rrd(&rrd);
+    let recordings = file["recordings"].as_array().unwrap();
+    assert_eq!(recordings.len(), 2);
+    // Durations per problem from the report's CSV (problem, expert_duration_s, net_duration_s).
+    let csv = std::fs::read_to_string(report.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let mut names = Vec::new();
+    for rec in recordings {
+        let name = rec["name"].as_str().unwrap();
+        names.push(name.to_string());
+        let index: usize = name.strip_prefix("test problem ").unwrap().parse().unwrap();
+        let row = rows.iter().find(|r| r[col("problem")].parse::<usize>().unwrap() == index).unwrap();
+        let e = rec["entities"].as_object().unwrap();
+        assert!(e.contains_key("/world/scene/truck/cab"));
+        for (planner, duration) in [("vpsto", "expert_duration_s"), ("vpsto-net", "net_duration_s")] {
+            assert!(e.contains_key(&format!("/world/{planner}/crane/column/main_boom/jib")), "{planner}");
+            let d: f64 = row[col(duration)].parse().unwrap();
+            let times = e[&format!("/plots/{planner}/q/q1")]["time"].as_array().unwrap();
+            // 50 Hz samples over the duration (the expert's rebuilt at dt 0.02 s).
+            assert!(
+                (times.len() as f64 - (d / 0.02 + 1.0)).abs() <= 1.0,
+                "{name} {planner}: {} points for {d} s",
+                times.len()
+            );
+            let text = component(&e[&format!("/info/{planner}/settings")], "TextDocument:text")[0][0]
+                .as_str()
+                .unwrap();
+            assert!(text.contains(&format!("\"test_problem\": {index}")), "{text}");
+        }
+    }
+    names.dedup();
+    assert_eq!(names.len(), 2, "distinct problems: {names:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
