@@ -172,8 +172,10 @@ class Bridge:
     def status(self) -> dict:
         with self.lock:
             self.max_clients = max(self.max_clients, len(self.server.get_clients()))
+            # viser's own scene tree (what it sends to browsers), not our bookkeeping.
+            tree = getattr(self.server.scene, "_handle_from_node_name", None)
             return {
-                "nodes": sorted(self.nodes),
+                "nodes": sorted(tree if tree is not None else self.nodes),
                 "counts": dict(self.counts),
                 "max_clients": self.max_clients,
                 "last_error": self.last_error,
