@@ -183,7 +183,8 @@ fn record_holds_scene_cranes_plots_and_text_readable_by_the_rerun_sdk() {
         .filter(|e| e["components"].get("ViewBlueprint:class_identifier").is_some())
         .map(|e| {
             let first = |c: &str| e["components"][c][0][0].as_str().unwrap_or("").to_string();
-            (first("ViewBlueprint:class_identifier"), first("ViewBlueprint:space_origin"))
+            let origin = first("ViewBlueprint:space_origin");
+            (first("ViewBlueprint:class_identifier"), origin.trim_start_matches('/').to_string())
         })
         .collect();
     assert!(views.contains(&("3D".into(), "world".into())), "{views:?}");
@@ -282,14 +283,14 @@ fn plan_writes_a_recording_and_batches_name_their_runs() {
     assert!(entities.contains_key("/plots/vpsto-net/q/q1"));
     assert!(!entities.keys().any(|k| k.starts_with("/plots/oc-net")));
 
-    // A batch of sampled goals: one run per goal and planner; the shipped `wall` nets have
-    // no control net yet, which is skipped with a note rather than failing.
+    // A batch of sampled goals: one run per goal and planner; the shipped `trees` nets
+    // have no control net, which is skipped with a note rather than failing.
     let batch = dir.join("batch.rrd");
     let report = ok_json(&[
         "--json",
         "record",
         "--scenario",
-        "wall",
+        "trees",
         "--goals",
         "3",
         "--seed",
@@ -305,7 +306,8 @@ fn plan_writes_a_recording_and_batches_name_their_runs() {
     assert_eq!(report["skipped"][0]["planner"], "oc-net", "{report}");
     let file = read_rrd(&batch);
     let entities = file["entities"].as_object().unwrap();
-    assert!(entities.contains_key("/world/scene/wall/wall"));
+    assert!(entities.contains_key("/world/scene/tree/tree1"));
+    assert!(entities.contains_key("/world/scene/tree/tree2"));
     for n in &names {
         assert!(entities.contains_key(&format!("/plots/{n}/q/q1")), "{n}");
     }

@@ -53,7 +53,7 @@ impl Default for Review {
 }
 
 pub fn show(ui: &mut egui::Ui, state: &mut State) {
-    let id = ui.id().with("review-panel");
+    let id = ui.make_persistent_id("review-panel");
     let shared: Arc<Mutex<Review>> =
         ui.data_mut(|d| d.get_temp_mut_or_default::<Arc<Mutex<Review>>>(id).clone());
     let Ok(mut review) = shared.lock() else { return };
