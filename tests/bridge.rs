@@ -107,7 +107,7 @@ fn published_scene_arrives_in_viser_and_on_screen() {
         "--goal-xyz",
         "2.5,5.5,0.8",
         "--planners",
-        "vpsto-net",
+        "vpsto-net,oc-net",
         "--endpoint",
         &endpoint,
         "--rate",
@@ -115,7 +115,10 @@ fn published_scene_arrives_in_viser_and_on_screen() {
     ]);
     let states = report["states_per_planner"].as_u64().unwrap();
     assert!(states > 10, "{report}");
-    let status = bridge.wait_for(Duration::from_secs(20), |s| s["counts"]["state"].as_u64() == Some(states));
+    assert_eq!(report["planners"].as_array().unwrap().len(), 2, "{report}");
+    // Every message arrives: two planners' states, not one dropped.
+    let status =
+        bridge.wait_for(Duration::from_secs(20), |s| s["counts"]["state"].as_u64() == Some(2 * states));
     let n = nodes(&status);
     for want in [
         "/scene/truck/cab",
@@ -124,15 +127,19 @@ fn published_scene_arrives_in_viser_and_on_screen() {
         "/scene/ground/ground",
         "/paths/vpsto-net",
         "/goals/vpsto-net",
+        "/paths/oc-net",
+        "/goals/oc-net",
         "/crane/vpsto-net/main_boom",
         "/crane/vpsto-net/jib",
         "/crane/vpsto-net/grapple",
         "/crane/vpsto-net/links",
+        "/crane/oc-net/jib",
+        "/crane/oc-net/links",
     ] {
         assert!(n.iter().any(|x| x == want), "{want} not in the scene tree: {n:?}");
     }
     assert_eq!(status["counts"]["scene"], 1);
-    assert_eq!(status["counts"]["trajectory"], 1);
+    assert_eq!(status["counts"]["trajectory"], 2, "{status}");
     assert_eq!(status["counts"]["rejected"], 0, "{status}");
 
     // Headless Chromium renders the page; the red truck cab must be in the picture.

@@ -143,7 +143,9 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
     write_atomic(&dir.join("metrics.csv"), to_csv(&metrics).as_bytes())?;
     let figures = draw_figures(model, &set, &net, args, &evaluated)?;
     let recording = match &args.rerun {
-        Some(path) => Some(write_recording(model, &set, &source, &examples(&evaluated, args.examples), path)?),
+        Some(path) => {
+            Some(write_recording(model, &set, &source, &examples(&evaluated, args.examples), path)?)
+        }
         None => None,
     };
     let summary_json = json!({

@@ -80,6 +80,9 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
 
     let role = if a.listen { Role::Listen } else { Role::Connect };
     let mut publisher = Publisher::open(&a.endpoint, role)?;
+    for (kind, _) in &runs {
+        publisher.declare_planner(kind.name())?;
+    }
     if !publisher.wait_for_subscriber(Duration::from_secs_f64(a.wait)) {
         bail!(
             "no subscriber on craneplan/scene within {} s: start the bridge first \

@@ -230,12 +230,28 @@ impl Publisher {
         }
     }
 
-    /// Wait until a subscriber matches the scene key, at most `timeout`; whether one did.
-    /// (Messages sent before a subscriber matched are dropped.)
+    /// Declare the trajectory and state publishers of `planner` now, so that
+    /// [`Self::matching`] covers them: zenoh drops what a fresh publisher sends before it
+    /// has matched a subscriber (seen: the first trajectory of each planner lost).
+    pub fn declare_planner(&mut self, planner: &str) -> Result<()> {
+        self.publisher(trajectory_key(planner))?;
+        self.publisher(state_key(planner))?;
+        Ok(())
+    }
+
+    /// Whether every declared publisher (scene, and each planner's) has a subscriber.
+    pub fn matching(&self) -> bool {
+        std::iter::once(&self.scene)
+            .chain(self.keys.values())
+            .all(|p| p.matching_status().wait().is_ok_and(|s| s.matching()))
+    }
+
+    /// Wait until every declared publisher has matched a subscriber, at most `timeout`;
+    /// whether they did. (Messages sent before a subscriber matched are dropped.)
     pub fn wait_for_subscriber(&self, timeout: Duration) -> bool {
         let start = Instant::now();
         loop {
-            if self.scene.matching_status().wait().is_ok_and(|s| s.matching()) {
+            if self.matching() {
                 return true;
             }
             if start.elapsed() >= timeout {

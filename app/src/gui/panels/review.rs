@@ -59,7 +59,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     let Ok(mut review) = shared.lock() else { return };
     // Publishing goes on while the section is collapsed.
     #[cfg(feature = "publish")]
-    if let Err(e) = publish_changes(state, &mut review.publish) {
+    if let Err(e) = publish_changes(ui.ctx(), state, &mut review.publish) {
         review.message = Some((false, e));
     }
     // Collapsed by default: the review tools are secondary to planning.
@@ -180,7 +180,7 @@ fn content_key(state: &State) -> u64 {
 /// With the toggle on: send the scene and the runs when they changed, and the crane
 /// states at the timeline's time whenever it moved (playing or scrubbing).
 #[cfg(feature = "publish")]
-fn publish_changes(state: &State, p: &mut Publish) -> Result<(), String> {
+fn publish_changes(ctx: &egui::Context, state: &State, p: &mut Publish) -> Result<(), String> {
     use crate::publish::{Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload};
     if !p.on {
         return Ok(());
@@ -196,12 +196,22 @@ fn publish_changes(state: &State, p: &mut Publish) -> Result<(), String> {
         }
     }
     let Some(session) = p.session.as_mut() else { return Ok(()) };
+    for r in &state.results {
+        session.declare_planner(r.planner.name()).map_err(|e| format!("{e:#}"))?;
+    }
+    if !session.matching() {
+        // No viewer yet (or a new key not matched): zenoh would drop what we send. Look
+        // again shortly, without blocking the UI.
+        ctx.request_repaint_after(std::time::Duration::from_millis(200));
+        return Ok(());
+    }
     let m = &*state.model;
     let key = content_key(state);
     if p.sent != Some(key) {
         session.put_scene(&scene_payload(m, &state.scenario())).map_err(|e| format!("{e:#}"))?;
         for r in &state.results {
-            let doc = trajectory_payload(m, r.planner.name(), &r.outcome.trajectory, Some(&r.problem.goal_qa));
+            let doc =
+                trajectory_payload(m, r.planner.name(), &r.outcome.trajectory, Some(&r.problem.goal_qa));
             session.put_trajectory(r.planner.name(), &doc).map_err(|e| format!("{e:#}"))?;
         }
         p.sent = Some(key);
