@@ -8,7 +8,8 @@ use anyhow::{Result, bail};
 use craneplan::planners::{RunControl, Trajectory};
 use craneplan_app::planning::{self, NetworkChoice, PlannerKind};
 use craneplan_app::publish::{
-    DEFAULT_ENDPOINT, Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload,
+    DEFAULT_ENDPOINT, Publisher, Role, SETTLE, StateEncoder, check_endpoint, scene_payload,
+    trajectory_payload,
 };
 use serde_json::json;
 use std::process::ExitCode;
@@ -91,6 +92,7 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
             a.endpoint
         );
     }
+    std::thread::sleep(SETTLE);
     let scene = scene_payload(m, &p.scenario);
     let trajectories: Vec<_> =
         runs.iter().map(|(k, t)| trajectory_payload(m, k.name(), t, Some(&p.goal_qa))).collect();

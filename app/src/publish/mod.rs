@@ -33,6 +33,11 @@ pub const SCENE_FORMAT: &str = "craneplan.scene/1";
 pub const TRAJECTORY_FORMAT: &str = "craneplan.live-trajectory/1";
 pub const STATE_FORMAT: &str = "craneplan.state/1";
 
+/// Pause between the subscribers matching and the first message. Matched is not yet
+/// routed: against a freshly started bridge the first sample on each new planner key was
+/// lost right after matching (seen with zenoh 1.10.2 on loopback, not after 500 ms).
+pub const SETTLE: Duration = Duration::from_millis(500);
+
 pub fn trajectory_key(planner: &str) -> String {
     format!("craneplan/trajectory/{planner}")
 }

@@ -30,6 +30,9 @@ struct Publish {
     sent_time: Option<f64>,
     /// Sequence number of the next state message.
     seq: u64,
+    /// Since when every publisher has matched a subscriber (sending waits
+    /// [`crate::publish::SETTLE`]).
+    matched_since: Option<std::time::Instant>,
     encoder: Option<crate::publish::StateEncoder>,
 }
 
@@ -46,6 +49,7 @@ impl Default for Review {
                 sent: None,
                 sent_time: None,
                 seq: 0,
+                matched_since: None,
                 encoder: None,
             },
         }
@@ -95,6 +99,7 @@ fn body(ui: &mut egui::Ui, state: &State, review: &mut Review) {
                 p.session = None;
                 p.sent = None;
                 p.sent_time = None;
+                p.matched_since = None;
             }
             ui.add_enabled(!p.on, egui::TextEdit::singleline(&mut p.endpoint).desired_width(160.0));
         });
@@ -181,7 +186,9 @@ fn content_key(state: &State) -> u64 {
 /// states at the timeline's time whenever it moved (playing or scrubbing).
 #[cfg(feature = "publish")]
 fn publish_changes(ctx: &egui::Context, state: &State, p: &mut Publish) -> Result<(), String> {
-    use crate::publish::{Publisher, Role, StateEncoder, check_endpoint, scene_payload, trajectory_payload};
+    use crate::publish::{
+        Publisher, Role, SETTLE, StateEncoder, check_endpoint, scene_payload, trajectory_payload,
+    };
     if !p.on {
         return Ok(());
     }
@@ -202,7 +209,13 @@ fn publish_changes(ctx: &egui::Context, state: &State, p: &mut Publish) -> Resul
     if !session.matching() {
         // No viewer yet (or a new key not matched): zenoh would drop what we send. Look
         // again shortly, without blocking the UI.
+        p.matched_since = None;
         ctx.request_repaint_after(std::time::Duration::from_millis(200));
+        return Ok(());
+    }
+    let since = *p.matched_since.get_or_insert_with(std::time::Instant::now);
+    if since.elapsed() < SETTLE {
+        ctx.request_repaint_after(SETTLE);
         return Ok(());
     }
     let m = &*state.model;
