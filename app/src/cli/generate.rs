@@ -36,6 +36,11 @@ pub struct GenerateArgs {
     /// Generate only shards i with i mod N = I (I/N), for job arrays.
     #[arg(long, default_value = "0/1")]
     shard: String,
+    /// VP-STO's clearance to obstacles in its cost, m (default 0.01): a larger one keeps
+    /// the expert's paths farther from the truck, the wall and the trees, so that a
+    /// network imitating them has room for its error. Recorded in the data set.
+    #[arg(long)]
+    clearance: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -53,6 +58,12 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
     let mut spec = DatasetSpec::new(scenario, expert, args.count, args.seed);
     spec.shard_size = args.shard_size;
     spec.per_layout = args.per_layout;
+    if let Some(c) = args.clearance {
+        if !c.is_finite() {
+            bail!("--clearance must be a number of metres, got {c}");
+        }
+        spec.vpsto_clearance = c;
+    }
     if let Some(n) = args.threads {
         // Only the first call configures the global pool; a CLI run makes exactly one.
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();

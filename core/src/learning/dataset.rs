@@ -125,6 +125,19 @@ pub struct DatasetSpec {
     pub shard_size: usize,
     /// Trees: goals per tree layout (thesis: 1000 for training, 150 for testing).
     pub per_layout: usize,
+    /// VP-STO's clearance to obstacles in its cost, m (`VpstoSettings::clearance`). Part
+    /// of what a data set is, so that a restart with another value is refused. Written
+    /// only when it differs from the default, so older data sets keep their spec.
+    #[serde(default = "default_vpsto_clearance", skip_serializing_if = "is_default_vpsto_clearance")]
+    pub vpsto_clearance: f64,
+}
+
+fn default_vpsto_clearance() -> f64 {
+    crate::planners::vpsto::VpstoSettings::default().clearance
+}
+
+fn is_default_vpsto_clearance(c: &f64) -> bool {
+    *c == default_vpsto_clearance()
 }
 
 /// Why a data set could not be generated, read or trusted.
@@ -176,6 +189,7 @@ impl DatasetSpec {
             seed,
             shard_size: 250,
             per_layout: 1000,
+            vpsto_clearance: default_vpsto_clearance(),
         }
     }
 
@@ -192,6 +206,15 @@ impl DatasetSpec {
         }
         if self.scenario == ScenarioKind::Trees && self.per_layout == 0 {
             return Err(DatasetError::Request("goals per tree layout must be at least 1".into()));
+        }
+        if !(0.0..=0.5).contains(&self.vpsto_clearance) {
+            return Err(DatasetError::Request(format!(
+                "VP-STO clearance must be in [0, 0.5] m, got {}",
+                self.vpsto_clearance
+            )));
+        }
+        if self.expert != Expert::Vpsto && !is_default_vpsto_clearance(&self.vpsto_clearance) {
+            return Err(DatasetError::Request("a clearance applies to the vpsto expert only".into()));
         }
         Ok(())
     }
@@ -246,6 +269,10 @@ impl DatasetSpec {
                 format!(" / {} per layout", self.per_layout)
             } else {
                 String::new()
+            } + &if is_default_vpsto_clearance(&self.vpsto_clearance) {
+                String::new()
+            } else {
+                format!(" / clearance {} m", self.vpsto_clearance)
             }
         )
     }
@@ -552,4 +579,60 @@ fn shard_metadata(spec: &DatasetSpec, i: usize) -> BTreeMap<String, String> {
     m.insert("policy".into(), spec.expert.policy().name().into());
     m.insert("code_version".into(), crate::VERSION.into());
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("craneplan-dataset-{name}-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        dir
+    }
+
+    /// A spec.json written before the clearance existed reads as the default clearance,
+    /// and a default-clearance spec is written without it (old data sets keep matching).
+    #[test]
+    fn clearance_defaults_for_older_specs() {
+        let spec = DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 10, 1);
+        let text = serde_json::to_string(&spec).unwrap();
+        assert!(!text.contains("clearance"), "{text}");
+        let old = r#"{"format":"craneplan.dataset/1","scenario":"none","expert":"vpsto","count":10,"seed":1,"shard_size":250,"per_layout":1000}"#;
+        let read: DatasetSpec = serde_json::from_str(old).unwrap();
+        assert_eq!(read, spec);
+        let wide = DatasetSpec { vpsto_clearance: 0.1, ..spec };
+        assert!(serde_json::to_string(&wide).unwrap().contains("\"vpsto_clearance\":0.1"));
+    }
+
+    /// A restart with another clearance is refused, naming both; the directory is untouched.
+    #[test]
+    fn restart_with_another_clearance_is_refused() {
+        let dir = temp_dir("clearance");
+        let ds = DatasetDir::new(&dir);
+        let spec = DatasetSpec {
+            vpsto_clearance: 0.1,
+            ..DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 10, 1)
+        };
+        ds.prepare(&spec).unwrap();
+        ds.prepare(&spec).unwrap();
+        let before = std::fs::read(ds.spec_path()).unwrap();
+        let other = DatasetSpec { vpsto_clearance: 0.01, ..spec.clone() };
+        let err = ds.prepare(&other).unwrap_err().to_string();
+        assert!(err.contains("clearance 0.1 m") && err.contains("already holds"), "{err}");
+        assert_eq!(std::fs::read(ds.spec_path()).unwrap(), before);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn clearance_is_checked() {
+        let base = DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 10, 1);
+        for bad in [-0.1, 0.6, f64::NAN] {
+            let err = DatasetSpec { vpsto_clearance: bad, ..base.clone() }.check().unwrap_err().to_string();
+            assert!(err.contains("clearance"), "{bad}: {err}");
+        }
+        let ilqr =
+            DatasetSpec { vpsto_clearance: 0.1, ..DatasetSpec::new(ScenarioKind::None, Expert::Ilqr, 10, 1) };
+        assert!(ilqr.check().unwrap_err().to_string().contains("vpsto expert only"));
+    }
 }

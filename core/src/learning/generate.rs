@@ -66,9 +66,12 @@ impl Default for ExpertSettings {
 }
 
 impl ExpertSettings {
-    fn describe(&self, expert: Expert) -> String {
-        match expert {
-            Expert::Vpsto => format!("{:?}", self.vpsto),
+    /// The settings the expert of `spec` runs with, as recorded in every shard.
+    fn describe(&self, spec: &DatasetSpec) -> String {
+        match spec.expert {
+            Expert::Vpsto => {
+                format!("{:?}", VpstoSettings { clearance: spec.vpsto_clearance, ..self.vpsto.clone() })
+            }
             Expert::Ilqr => format!("{:?}", self.mpc),
         }
     }
@@ -95,7 +98,11 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
     let start = problem.scenario.start_qa_or_default(model);
     match spec.expert {
         Expert::Vpsto => {
-            let s = VpstoSettings { seed: spec.expert_seed(k), ..settings.vpsto.clone() };
+            let s = VpstoSettings {
+                seed: spec.expert_seed(k),
+                clearance: spec.vpsto_clearance,
+                ..settings.vpsto.clone()
+            };
             let r = plan(model, &checker, &start, &problem.goal, &s);
             if !expert_succeeded(&r.validation) {
                 return Record::Failed { reason: format!("VP-STO: {:?}", r.validation) };
@@ -224,7 +231,7 @@ pub fn generate(
     }
     let todo_problems = todo.iter().map(|&i| spec.shard_problems(i).len()).sum();
     progress(Progress::Start { todo: todo_problems, already_done: done_problems });
-    let describe = settings.describe(spec.expert);
+    let describe = settings.describe(spec);
     let tick = || progress(Progress::Problem);
     for i in todo {
         let (data, reasons) = generate_shard(model, spec, settings, i, &tick);
