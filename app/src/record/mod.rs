@@ -28,6 +28,16 @@ use craneplan::planners::validation::Validation;
 use craneplan::scene::Scenario;
 use geometry::{ShapePose, body_paths, child_joint_origins, crane_shapes, scene_shapes};
 use nalgebra::{UnitQuaternion, Vector3};
+/// The Rerun SDK under the name its documentation uses: what the `rerun` crate re-exports
+/// with its `sdk` feature (see the workspace Cargo.toml for why not `rerun` itself).
+mod rerun {
+    pub use re_sdk::log::TimeColumn;
+    pub use re_sdk::*;
+    pub use re_sdk_types::archetypes::*;
+    pub use re_sdk_types::components::{Color, FillMode};
+    pub use re_sdk_types::datatypes::Quaternion;
+}
+
 use rerun::blueprint::{
     Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, Tabs, TimeSeriesView, Vertical,
 };
