@@ -15,11 +15,13 @@ if [ "$have" != "$want" ]; then
   # No default features: its TLS download support (rustls, ring) is not needed to bind.
   cargo install -q wasm-bindgen-cli --version "$want" --no-default-features
 fi
-cargo build -p craneplan-app --bin craneplan --release --locked --target wasm32-unknown-unknown
+# CRANEPLAN_WEB_PROFILE=web-check (scripts/web-check.sh in CI) builds at opt-level 1.
+profile=${CRANEPLAN_WEB_PROFILE:-release}
+cargo build -p craneplan-app --bin craneplan --profile "$profile" --locked --target wasm32-unknown-unknown
 out=target/web
 rm -rf "$out.tmp" && mkdir -p "$out.tmp"
 wasm-bindgen --target web --no-typescript --out-dir "$out.tmp/pkg" \
-  target/wasm32-unknown-unknown/release/craneplan.wasm
+  "target/wasm32-unknown-unknown/$profile/craneplan.wasm"
 cp web/index.html "$out.tmp/"
 rm -rf "$out" && mv "$out.tmp" "$out"
 echo "web-build: $(du -sh "$out" | cut -f1) in $out (serve it: python3 -m http.server -d $out 8080)"

@@ -9,7 +9,8 @@ cd "$(dirname "$0")/.."
 py=${CRANEPLAN_PYTHON:-$( [ -x .venv/bin/python ] && echo .venv/bin/python || echo python3)}
 shot=${1:-target/web-check.png}
 if [ ! -f target/web/index.html ] || [ -n "$(find app/src core/src web assets Cargo.lock -newer target/web/index.html -print -quit)" ]; then
-  scripts/web-build.sh
+  # A missing page is built with the web-check profile (opt-level 1: half the compile time).
+  CRANEPLAN_WEB_PROFILE=${CRANEPLAN_WEB_PROFILE:-web-check} scripts/web-build.sh
 fi
 port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 python3 -m http.server "$port" --bind 127.0.0.1 --directory target/web >/dev/null 2>&1 &

@@ -147,6 +147,41 @@ fn culled_collision_rows_are_inactive_upper_bounds() {
     }
 }
 
+/// The truck's boxes get `truck_margin`, every other obstacle `collision_margin`: each
+/// collision row is `margin − d` with `d` the checker's own signed distance of the pair.
+#[test]
+fn truck_pairs_use_the_truck_margin() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 2.0 });
+    let settings =
+        ConstraintSettings { truck_margin: 0.15, midpoint_rows: false, ..ConstraintSettings::default() };
+    let mut c = Constraints::new(&model, &scene, settings);
+    let exact = vec![1.0; c.num_state() + Constraints::num_control()];
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut rows = Vec::new();
+    let (mut truck, mut other) = (0, 0);
+    for _ in 0..20 {
+        let (x, u) = random_state(&model, &mut rng);
+        c.stage(&model, 1, 80, &x, &u, false, &exact, &mut rows);
+        let q = JointVector::from_fn(|j, _| x[j]);
+        let mut checker = CollisionChecker::new(&model, &scene);
+        let d = checker.signed_distances(&model, &mut Data::new(&model), &q);
+        assert_eq!(d.len(), c.num_collision());
+        for (row, p) in rows.iter().zip(&d) {
+            let is_truck = scene.obstacles[p.obstacle].kind == craneplan::scene::ObstacleKind::Truck;
+            let margin = if is_truck { 0.15 } else { 0.04 };
+            assert!(
+                (row.value - (margin - p.distance)).abs() < 1e-9,
+                "{} vs {}",
+                row.value,
+                margin - p.distance
+            );
+            if is_truck { truck += 1 } else { other += 1 }
+        }
+    }
+    assert!(truck > 0 && other > 0, "truck rows {truck}, other rows {other}");
+}
+
 fn check_monotone(r: &SolveReport) {
     for costs in &r.inner_costs {
         for w in costs.windows(2) {

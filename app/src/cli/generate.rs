@@ -36,9 +36,11 @@ pub struct GenerateArgs {
     /// Generate only shards i with i mod N = I (I/N), for job arrays.
     #[arg(long, default_value = "0/1")]
     shard: String,
-    /// VP-STO's clearance to obstacles in its cost, m (default 0.01): a larger one keeps
-    /// the expert's paths farther from the truck, the wall and the trees, so that a
-    /// network imitating them has room for its error. Recorded in the data set.
+    /// The expert's clearance, m, recorded in the data set. VP-STO: to every obstacle, in
+    /// its cost (default 0.01). iLQR: to the truck's boxes, as a constraint margin
+    /// (default 0.04; the other obstacles keep 0.04, since goals lie 5 cm from them). A
+    /// larger one keeps the expert's paths farther from the stake walls beside the start,
+    /// so that a network imitating them has room for its error.
     #[arg(long)]
     clearance: Option<f64>,
     /// Worker threads (default: all cores).
@@ -62,7 +64,7 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
         if !c.is_finite() {
             bail!("--clearance must be a number of metres, got {c}");
         }
-        spec.vpsto_clearance = c;
+        spec.set_clearance(c);
     }
     if let Some(n) = args.threads {
         // Only the first call configures the global pool; a CLI run makes exactly one.

@@ -130,6 +130,22 @@ pub struct DatasetSpec {
     /// only when it differs from the default, so older data sets keep their spec.
     #[serde(default = "default_vpsto_clearance", skip_serializing_if = "is_default_vpsto_clearance")]
     pub vpsto_clearance: f64,
+    /// iLQR's clearance to the truck's boxes, m (`ConstraintSettings::truck_margin`; the
+    /// other obstacles keep the default margin, since goals lie 5 cm from them). Written
+    /// only when it differs from the default, like `vpsto_clearance`.
+    #[serde(
+        default = "default_ilqr_truck_clearance",
+        skip_serializing_if = "is_default_ilqr_truck_clearance"
+    )]
+    pub ilqr_truck_clearance: f64,
+}
+
+fn default_ilqr_truck_clearance() -> f64 {
+    crate::planners::ilqr::ConstraintSettings::default().truck_margin
+}
+
+fn is_default_ilqr_truck_clearance(c: &f64) -> bool {
+    *c == default_ilqr_truck_clearance()
 }
 
 fn default_vpsto_clearance() -> f64 {
@@ -190,6 +206,24 @@ impl DatasetSpec {
             shard_size: 250,
             per_layout: 1000,
             vpsto_clearance: default_vpsto_clearance(),
+            ilqr_truck_clearance: default_ilqr_truck_clearance(),
+        }
+    }
+
+    /// The expert's clearance asked of this data set: VP-STO's to every obstacle, iLQR's
+    /// to the truck (m).
+    pub fn clearance(&self) -> f64 {
+        match self.expert {
+            Expert::Vpsto => self.vpsto_clearance,
+            Expert::Ilqr => self.ilqr_truck_clearance,
+        }
+    }
+
+    /// Ask the expert for `clearance` m (see [`Self::clearance`]).
+    pub fn set_clearance(&mut self, clearance: f64) {
+        match self.expert {
+            Expert::Vpsto => self.vpsto_clearance = clearance,
+            Expert::Ilqr => self.ilqr_truck_clearance = clearance,
         }
     }
 
@@ -213,8 +247,17 @@ impl DatasetSpec {
                 self.vpsto_clearance
             )));
         }
+        if !(0.0..=0.5).contains(&self.ilqr_truck_clearance) {
+            return Err(DatasetError::Request(format!(
+                "iLQR truck clearance must be in [0, 0.5] m, got {}",
+                self.ilqr_truck_clearance
+            )));
+        }
         if self.expert != Expert::Vpsto && !is_default_vpsto_clearance(&self.vpsto_clearance) {
-            return Err(DatasetError::Request("a clearance applies to the vpsto expert only".into()));
+            return Err(DatasetError::Request("VP-STO's clearance applies to the vpsto expert only".into()));
+        }
+        if self.expert != Expert::Ilqr && !is_default_ilqr_truck_clearance(&self.ilqr_truck_clearance) {
+            return Err(DatasetError::Request("the truck clearance applies to the ilqr expert only".into()));
         }
         Ok(())
     }
@@ -269,8 +312,12 @@ impl DatasetSpec {
                 format!(" / {} per layout", self.per_layout)
             } else {
                 String::new()
-            } + &if is_default_vpsto_clearance(&self.vpsto_clearance) {
+            } + &if is_default_vpsto_clearance(&self.vpsto_clearance)
+                && is_default_ilqr_truck_clearance(&self.ilqr_truck_clearance)
+            {
                 String::new()
+            } else if self.expert == Expert::Ilqr {
+                format!(" / truck clearance {} m", self.ilqr_truck_clearance)
             } else {
                 format!(" / clearance {} m", self.vpsto_clearance)
             }
@@ -634,5 +681,31 @@ mod tests {
         let ilqr =
             DatasetSpec { vpsto_clearance: 0.1, ..DatasetSpec::new(ScenarioKind::None, Expert::Ilqr, 10, 1) };
         assert!(ilqr.check().unwrap_err().to_string().contains("vpsto expert only"));
+    }
+
+    /// The iLQR truck clearance: checked, refused for VP-STO, written only when set, and
+    /// `set_clearance` routes a clearance to the spec's own expert.
+    #[test]
+    fn truck_clearance_belongs_to_ilqr() {
+        let mut ilqr = DatasetSpec::new(ScenarioKind::Wall, Expert::Ilqr, 10, 1);
+        assert!(!serde_json::to_string(&ilqr).unwrap().contains("clearance"));
+        ilqr.set_clearance(0.15);
+        assert_eq!((ilqr.ilqr_truck_clearance, ilqr.vpsto_clearance, ilqr.clearance()), (0.15, 0.01, 0.15));
+        ilqr.check().unwrap();
+        assert!(serde_json::to_string(&ilqr).unwrap().contains("\"ilqr_truck_clearance\":0.15"));
+        assert!(ilqr.summary().contains("truck clearance 0.15 m"), "{}", ilqr.summary());
+        for bad in [-0.1, 0.6, f64::NAN] {
+            let err =
+                DatasetSpec { ilqr_truck_clearance: bad, ..ilqr.clone() }.check().unwrap_err().to_string();
+            assert!(err.contains("truck clearance"), "{bad}: {err}");
+        }
+        let vpsto = DatasetSpec {
+            ilqr_truck_clearance: 0.15,
+            ..DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 10, 1)
+        };
+        assert!(vpsto.check().unwrap_err().to_string().contains("ilqr expert only"));
+        let mut v = DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 10, 1);
+        v.set_clearance(0.15);
+        assert_eq!((v.vpsto_clearance, v.ilqr_truck_clearance), (0.15, 0.04));
     }
 }

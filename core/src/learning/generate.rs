@@ -66,13 +66,20 @@ impl Default for ExpertSettings {
 }
 
 impl ExpertSettings {
+    /// The MPC settings with the truck clearance of `spec`.
+    fn mpc_for(&self, spec: &DatasetSpec) -> MpcSettings {
+        let mut mpc = self.mpc.clone();
+        mpc.ilqr.constraints.truck_margin = spec.ilqr_truck_clearance;
+        mpc
+    }
+
     /// The settings the expert of `spec` runs with, as recorded in every shard.
     fn describe(&self, spec: &DatasetSpec) -> String {
         match spec.expert {
             Expert::Vpsto => {
                 format!("{:?}", VpstoSettings { clearance: spec.vpsto_clearance, ..self.vpsto.clone() })
             }
-            Expert::Ilqr => format!("{:?}", self.mpc),
+            Expert::Ilqr => format!("{:?}", self.mpc_for(spec)),
         }
     }
 }
@@ -117,7 +124,7 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
             }
         }
         Expert::Ilqr => {
-            let r = plan_mpc(model, &scene, &problem.goal, &settings.mpc);
+            let r = plan_mpc(model, &scene, &problem.goal, &settings.mpc_for(spec));
             let v = validate(model, &mut checker, &r.trajectory, &problem.goal);
             if !r.success || !expert_succeeded(&v) {
                 return Record::Failed {

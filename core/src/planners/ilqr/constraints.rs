@@ -8,14 +8,15 @@
 //! *control* rows, left out at the terminal stage).
 //!
 //! Margins (so that the small residual violations an augmented Lagrangian leaves do not
-//! break the true limits): collisions use `c = margin − d` (default margin 4 cm, below the 5 cm clearance of sampled goals);
+//! break the true limits): collisions use `c = margin − d` (default margin 4 cm, below the 5 cm clearance of sampled goals;
+//! the truck's boxes may get a larger `truck_margin`, since no goal lies near them);
 //! velocity and acceleration limits are scaled by `limit_fraction` (default 0.97);
 //! position limits are pulled in by `position_margin` (default 0.005 rad / m).
 
 use crate::collision::CollisionChecker;
 use crate::dynamics::{NX, State, split_state};
 use crate::model::{ActuatedVector, Data, JointVector, Limits, Model, NA, NQ};
-use crate::scene::Scene;
+use crate::scene::{ObstacleKind, Scene};
 
 /// One gradient entry `(index into z, coefficient)`.
 type Entry = (usize, f64);
@@ -54,8 +55,13 @@ impl ConstraintRow {
 /// Margins of the constraints (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConstraintSettings {
-    /// Required clearance to every obstacle, m.
+    /// Required clearance to every obstacle but the truck's boxes, m.
     pub collision_margin: f64,
+    /// Required clearance to the truck's boxes (`ObstacleKind::Truck`), m. Goals keep only
+    /// 5 cm to obstacles, but they lie beside the truck, not on it, so the start's
+    /// neighbourhood (the stake walls beside the parked grapple) can be given more room
+    /// than the goals' without making a goal infeasible.
+    pub truck_margin: f64,
     /// Velocity and acceleration limits used = this fraction of the model's.
     pub limit_fraction: f64,
     /// Position limits are pulled in by this much (rad, m).
@@ -70,6 +76,7 @@ impl Default for ConstraintSettings {
     fn default() -> Self {
         ConstraintSettings {
             collision_margin: 0.04,
+            truck_margin: 0.04,
             limit_fraction: 0.97,
             position_margin: 0.005,
             midpoint_rows: true,
@@ -84,16 +91,19 @@ pub struct Constraints {
     data: Data,
     pub settings: ConstraintSettings,
     limits: Limits,
+    /// Per collision pair: is its obstacle one of the truck's boxes?
+    truck_pair: Vec<bool>,
 }
 
 impl Constraints {
     pub fn new(model: &Model, scene: &Scene, settings: ConstraintSettings) -> Self {
-        Constraints {
-            checker: CollisionChecker::new(model, scene),
-            data: Data::new(model),
-            settings,
-            limits: model.limits.clone(),
-        }
+        let checker = CollisionChecker::new(model, scene);
+        let truck_pair = checker
+            .pairs()
+            .iter()
+            .map(|&(_, o)| checker.obstacles()[o].kind == ObstacleKind::Truck)
+            .collect();
+        Constraints { checker, data: Data::new(model), settings, limits: model.limits.clone(), truck_pair }
     }
 
     /// Number of collision rows (pairs, twice with midpoint rows).
@@ -177,10 +187,11 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut Vec<ConstraintRow>,
     ) {
-        let margin = self.settings.collision_margin;
         self.checker.update(model, &mut self.data, q);
         for i in 0..self.checker.num_pairs() {
             let (body, obstacle) = self.checker.pairs()[i];
+            let margin =
+                if self.truck_pair[i] { self.settings.truck_margin } else { self.settings.collision_margin };
             let gap = self.checker.aabb_gap_at_update(body, obstacle);
             if gap > margin && lambda.get(i).is_none_or(|&l| l == 0.0) {
                 rows.push(ConstraintRow::new(margin - gap, &[]));
