@@ -68,7 +68,7 @@ impl Default for ExpertSettings {
 impl ExpertSettings {
     /// The MPC settings with the truck clearance of `spec`.
     fn mpc_for(&self, spec: &DatasetSpec) -> MpcSettings {
-        let mut mpc = self.mpc.clone();
+        let mut mpc = self.mpc;
         mpc.ilqr.constraints.truck_margin = spec.ilqr_truck_clearance;
         mpc
     }
