@@ -66,6 +66,11 @@ impl Default for ExpertSettings {
 }
 
 impl ExpertSettings {
+    /// The VP-STO settings with the clearance of `spec`.
+    fn vpsto_for(&self, spec: &DatasetSpec) -> VpstoSettings {
+        VpstoSettings { clearance: spec.vpsto_clearance, ..self.vpsto.clone() }
+    }
+
     /// The MPC settings with the truck clearance of `spec`.
     fn mpc_for(&self, spec: &DatasetSpec) -> MpcSettings {
         let mut mpc = self.mpc;
@@ -77,7 +82,7 @@ impl ExpertSettings {
     fn describe(&self, spec: &DatasetSpec) -> String {
         match spec.expert {
             Expert::Vpsto => {
-                format!("{:?}", VpstoSettings { clearance: spec.vpsto_clearance, ..self.vpsto.clone() })
+                format!("{:?}", self.vpsto_for(spec))
             }
             Expert::Ilqr => format!("{:?}", self.mpc_for(spec)),
         }
@@ -105,11 +110,7 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
     let start = problem.scenario.start_qa_or_default(model);
     match spec.expert {
         Expert::Vpsto => {
-            let s = VpstoSettings {
-                seed: spec.expert_seed(k),
-                clearance: spec.vpsto_clearance,
-                ..settings.vpsto.clone()
-            };
+            let s = VpstoSettings { seed: spec.expert_seed(k), ..settings.vpsto_for(spec) };
             let r = plan(model, &checker, &start, &problem.goal, &s);
             if !expert_succeeded(&r.validation) {
                 return Record::Failed { reason: format!("VP-STO: {:?}", r.validation) };
