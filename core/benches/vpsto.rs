@@ -33,8 +33,14 @@ fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, us
     (t, r.cost, cpu, r.iterations, r.stop.key)
 }
 
-/// Process CPU time, s (falls back to wall time where /proc is missing).
+/// CPU time of this thread, s: the scheduler's run time in /proc (nanoseconds), else the
+/// process's user + system ticks (10 ms), else wall time.
 fn cpu_time() -> f64 {
+    if let Ok(s) = std::fs::read_to_string("/proc/thread-self/schedstat")
+        && let Some(ns) = s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok())
+    {
+        return ns * 1e-9;
+    }
     if let Ok(s) = std::fs::read_to_string("/proc/self/stat") {
         let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
         if f.len() > 13 {
@@ -61,13 +67,13 @@ fn main() {
         let w = Instant::now();
         let (t, c, cpu, gens, stop) = mirror(seed, 1000, hist);
         let wall = w.elapsed().as_secs_f64();
-        println!("{seed:>4} {t:>9.4} {c:>9.4} {:>10.1} {:>10.1} {gens:>6} {stop:>14}", cpu * 1e3, wall * 1e3);
+        println!("{seed:>4} {t:>9.6} {c:>9.6} {:>10.1} {:>10.1} {gens:>6} {stop:>14}", cpu * 1e3, wall * 1e3);
         ts.push(t);
-        cpus.push(wall);
+        cpus.push(cpu);
     }
     ts.sort_by(f64::total_cmp);
     cpus.sort_by(f64::total_cmp);
-    println!("median T {:.4} s, median wall (single thread) {:.1} ms", ts[2], cpus[2] * 1e3);
+    println!("median T {:.6} s, median CPU per plan (single thread) {:.1} ms", ts[2], cpus[2] * 1e3);
     if args.iter().any(|a| a == "profile") {
         println!("convergence profile: final T after a cap of G generations (no early stop)");
         for gens in [100, 200, 300, 400, 500, 600, 800] {

@@ -90,7 +90,8 @@ fn whitening_round_trips_and_rollout_matches_spline() {
 
 /// The durations of a whole population (taken from knot values and the sampled extremes
 /// per segment) equal the closed form over the full K-phase basis of each candidate's own
-/// spline, including phases that fall exactly on knots (K = 100, N = 10: every 11th).
+/// spline, including phases that fall exactly on knots (K = 100, N = 10: every 11th), and
+/// so do the positions (37 candidates × 5 joints: whole SIMD blocks and a remainder).
 #[test]
 fn population_durations_match_the_full_basis() {
     let space = mirror::space();
@@ -103,6 +104,21 @@ fn population_durations_match_the_full_basis() {
         let expected = space.spline(x).min_duration(&space.basis, &space.v_max, &space.a_max);
         let t = ro.duration(c, &space.v_max, &space.a_max);
         assert!((t - expected).abs() < 1e-12 * expected, "candidate {c}: {t} vs {expected}");
+        // Positions at every phase (SIMD blocks and the remainder columns alike) are the
+        // candidate's own spline.
+        let sp = space.spline(x);
+        for (k, (&s, p)) in space.basis.phases.iter().zip(ro.phases(c)).enumerate() {
+            let (q, _, _) = sp.eval(s);
+            for j in 0..space.dof {
+                assert!(
+                    (p[j] - q[j]).abs() < 1e-12,
+                    "candidate {c}, phase {k}, joint {j}: {} vs {}",
+                    p[j],
+                    q[j]
+                );
+                assert_eq!(p[j], ro.position(c, k, j));
+            }
+        }
         assert_eq!(ro.violations(c, t, &space.v_max, &space.a_max), 0);
         assert!(ro.violations(c, 0.9 * t, &space.v_max, &space.a_max) > 0);
     }

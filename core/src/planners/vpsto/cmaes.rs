@@ -90,9 +90,7 @@ pub struct Cmaes {
     sigma: f64,
     /// Covariance, n × n row-major (symmetric).
     c: Vec<f64>,
-    /// Lower Cholesky factor of `c`, row-major.
-    a: Vec<f64>,
-    /// `a` as a matrix.
+    /// Lower Cholesky factor `A` of `c` (`C = A Aᵀ`).
     a_mat: DMatrix<f64>,
     pc: Vec<f64>,
     ps: Vec<f64>,
@@ -109,30 +107,71 @@ pub struct Cmaes {
     x_best: Vec<f64>,
     f_best: f64,
     options: CmaesOptions,
+    scratch: Scratch,
 }
 
-/// In-place lower Cholesky factor of the row-major SPD matrix `c` into `a`; false if not
+/// Buffers of [`Cmaes::tell`], kept between generations so that a generation allocates
+/// nothing.
+#[derive(Clone, Debug)]
+struct Scratch {
+    order: Vec<usize>,
+    yw: Vec<f64>,
+    zw: Vec<f64>,
+    wk: Vec<(f64, usize)>,
+    /// Selected steps `y` (n × m) and the same scaled by their weights.
+    ys: DMatrix<f64>,
+    ysw: DMatrix<f64>,
+    /// `ys` transposed (m × n).
+    yst: DMatrix<f64>,
+    prev_c: Vec<f64>,
+}
+
+/// Lower Cholesky factor of the symmetric positive-definite `c` (n × n; symmetric, so
+/// either storage order) into `l`, column-major with a zero upper triangle; false if not
 /// positive definite.
-fn cholesky(n: usize, c: &[f64], a: &mut [f64]) -> bool {
-    a.iter_mut().for_each(|v| *v = 0.0);
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = c[i * n + j];
-            let (ri, rj) = (&a[i * n..i * n + j], &a[j * n..j * n + j]);
-            for k in 0..j {
-                s -= ri[k] * rj[k];
-            }
-            if i == j {
-                if s <= 0.0 || !s.is_finite() {
+///
+/// Left-looking by columns: column `j` starts as `c`'s and has every finished column `k < j`
+/// subtracted, scaled by `L[j][k]`, in ascending `k` — for each entry the same products in
+/// the same order as the textbook row-by-row loop `s -= L[i][k] L[j][k]`, so the factor is
+/// bit-identical to it, but the inner loop runs down a contiguous column and vectorises
+/// (dispatched by `pulp` to the CPU's widest level; no fused multiply-adds).
+fn cholesky(n: usize, c: &[f64], l: &mut [f64]) -> bool {
+    struct Op<'a> {
+        n: usize,
+        c: &'a [f64],
+        l: &'a mut [f64],
+    }
+    impl pulp::WithSimd for Op<'_> {
+        type Output = bool;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> bool {
+            let Op { n, c, l } = self;
+            for j in 0..n {
+                let (done, rest) = l.split_at_mut(j * n);
+                let col = &mut rest[..n];
+                col[..j].iter_mut().for_each(|v| *v = 0.0);
+                col[j..].copy_from_slice(&c[j * n + j..(j + 1) * n]);
+                for k in 0..j {
+                    let lk = &done[k * n..(k + 1) * n];
+                    let ljk = lk[j];
+                    for (v, &lik) in col[j..].iter_mut().zip(&lk[j..]) {
+                        *v -= lik * ljk;
+                    }
+                }
+                let d = col[j];
+                if d <= 0.0 || !d.is_finite() {
                     return false;
                 }
-                a[i * n + i] = s.sqrt();
-            } else {
-                a[i * n + j] = s / a[j * n + j];
+                let ljj = d.sqrt();
+                col[j] = ljj;
+                for v in &mut col[j + 1..] {
+                    *v /= ljj;
+                }
             }
+            true
         }
     }
-    true
+    pulp::Arch::new().dispatch(Op { n, c, l })
 }
 
 impl Cmaes {
@@ -174,7 +213,6 @@ impl Cmaes {
         for i in 0..n {
             c[i * n + i] = 1.0;
         }
-        let a = c.clone();
         let a_mat = DMatrix::identity(n, n);
         Cmaes {
             n,
@@ -191,7 +229,6 @@ impl Cmaes {
             mean: x0.to_vec(),
             sigma: options.sigma0,
             c,
-            a,
             a_mat,
             pc: vec![0.0; n],
             ps: vec![0.0; n],
@@ -206,6 +243,16 @@ impl Cmaes {
             x_best: x0.to_vec(),
             f_best: f64::INFINITY,
             options,
+            scratch: Scratch {
+                order: Vec::with_capacity(lambda),
+                yw: vec![0.0; n],
+                zw: vec![0.0; n],
+                wk: Vec::with_capacity(lambda),
+                ys: DMatrix::zeros(n, 0),
+                ysw: DMatrix::zeros(n, 0),
+                yst: DMatrix::zeros(0, n),
+                prev_c: vec![0.0; n * n],
+            },
         }
     }
 
@@ -250,9 +297,9 @@ impl Cmaes {
         let z = DMatrixView::from_slice(&self.z, n, lambda);
         let mut x = DMatrixViewMut::from_slice(&mut self.x, n, lambda);
         x.gemm(self.sigma, &self.a_mat, &z, 0.0);
-        for k in 0..lambda {
-            for i in 0..n {
-                x[(i, k)] += self.mean[i];
+        for xk in self.x.chunks_exact_mut(n) {
+            for (x, &m) in xk.iter_mut().zip(&self.mean) {
+                *x += m;
             }
         }
         &self.x
@@ -268,7 +315,9 @@ impl Cmaes {
         let (n, lambda) = (self.n, self.lambda);
         assert_eq!(values.len(), lambda, "one value per candidate");
         self.evaluations += lambda;
-        let mut order: Vec<usize> = (0..lambda).collect();
+        let Scratch { order, yw, zw, wk, ys, ysw, yst, prev_c } = &mut self.scratch;
+        order.clear();
+        order.extend(0..lambda);
         order.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)));
         let best = order[0];
         if values[best] < self.f_best {
@@ -277,17 +326,21 @@ impl Cmaes {
         }
         self.best_history.push(values[best]);
         self.best_ever_history.push(self.f_best);
-        self.last_values = values.to_vec();
+        self.last_values.clear();
+        self.last_values.extend_from_slice(values);
 
         let sigma = self.sigma;
         // Weighted mean steps in y and z space (positive weights only).
-        let mut yw = vec![0.0; n];
-        let mut zw = vec![0.0; n];
+        yw.iter_mut().for_each(|v| *v = 0.0);
+        zw.iter_mut().for_each(|v| *v = 0.0);
         for (r, &k) in order.iter().take(self.mu).enumerate() {
             let w = self.weights[r];
-            for i in 0..n {
-                yw[i] += w * (self.x[k * n + i] - self.mean[i]) / sigma;
-                zw[i] += w * self.z[k * n + i];
+            let (xk, zk) = (&self.x[k * n..(k + 1) * n], &self.z[k * n..(k + 1) * n]);
+            for (((yw, zw), (&x, &z)), &m) in
+                yw.iter_mut().zip(zw.iter_mut()).zip(xk.iter().zip(zk)).zip(&self.mean)
+            {
+                *yw += w * (x - m) / sigma;
+                *zw += w * z;
             }
         }
         for i in 0..n {
@@ -309,7 +362,7 @@ impl Cmaes {
         // Covariance: decay, rank one, rank μ with (rescaled) negative weights.
         let wsum: f64 = self.weights.iter().sum();
         let decay = 1.0 + self.c1 * (1.0 - hs) * self.cc * (2.0 - self.cc) - self.c1 - self.cmu * wsum;
-        let mut wk = Vec::with_capacity(lambda);
+        wk.clear();
         for (r, &k) in order.iter().enumerate() {
             let w = self.weights[r];
             if w == 0.0 {
@@ -324,21 +377,31 @@ impl Cmaes {
             wk.push((self.cmu * w, k));
         }
         let m = wk.len();
-        let mut ys = DMatrix::zeros(n, m);
-        let mut ysw = DMatrix::zeros(n, m);
-        for (r, &(w, k)) in wk.iter().enumerate() {
-            for i in 0..n {
-                let y = (self.x[k * n + i] - self.mean_prev(i, yw[i], sigma)) / sigma;
-                ys[(i, r)] = y;
-                ysw[(i, r)] = w * y;
+        if ys.ncols() != m {
+            *ys = DMatrix::zeros(n, m);
+            *ysw = DMatrix::zeros(n, m);
+            *yst = DMatrix::zeros(m, n);
+        }
+        for ((&(w, k), y_col), yw_col) in
+            wk.iter().zip(ys.as_mut_slice().chunks_exact_mut(n)).zip(ysw.as_mut_slice().chunks_exact_mut(n))
+        {
+            let xk = &self.x[k * n..(k + 1) * n];
+            for (((y_out, yw_out), &x), (&m, &ywi)) in
+                y_col.iter_mut().zip(yw_col.iter_mut()).zip(xk).zip(self.mean.iter().zip(yw.iter()))
+            {
+                // The mean before this generation's update, `m_new − σ y_w`.
+                let y = (x - (m - sigma * ywi)) / sigma;
+                *y_out = y;
+                *yw_out = w * y;
             }
         }
-        let prev_c = self.c.clone();
+        ys.transpose_to(yst);
+        prev_c.copy_from_slice(&self.c);
         let mut cm = DMatrixViewMut::from_slice(&mut self.c, n, n);
         let pc = DVectorView::from_slice(&self.pc, n);
         cm *= decay;
         cm.ger(self.c1, &pc, &pc, 1.0);
-        cm.gemm(1.0, &ysw, &ys.transpose(), 1.0);
+        cm.gemm(1.0, &*ysw, &*yst, 1.0);
         // Exact symmetry.
         for i in 0..n {
             for j in 0..i {
@@ -348,24 +411,14 @@ impl Cmaes {
             }
         }
         self.sigma *= ((self.cs / self.damps) * (ps_norm / self.chi_n - 1.0)).min(1.0).exp();
-        if !cholesky(n, &self.c, &mut self.a) {
+        if !cholesky(n, &self.c, self.a_mat.as_mut_slice()) {
             // Lost positive definiteness (rare with the rescaled negative weights): drop
             // this generation's covariance update.
-            self.c = prev_c;
-            let ok = cholesky(n, &self.c, &mut self.a);
+            self.c.copy_from_slice(&self.scratch.prev_c);
+            let ok = cholesky(n, &self.c, self.a_mat.as_mut_slice());
             debug_assert!(ok);
         }
-        for i in 0..n {
-            for j in 0..n {
-                self.a_mat[(i, j)] = self.a[i * n + j];
-            }
-        }
         self.generation += 1;
-    }
-
-    /// The mean before the last update, coordinate `i` (`m_new − σ y_w`).
-    fn mean_prev(&self, i: usize, yw_i: f64, sigma: f64) -> f64 {
-        self.mean[i] - sigma * yw_i
     }
 
     /// A stop rule that applies now, if any.
@@ -442,5 +495,44 @@ impl Cmaes {
             evaluations: self.evaluations,
             stop,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cholesky;
+    use nalgebra::DMatrix;
+
+    /// The column-oriented, SIMD-dispatched factor is the textbook row-by-row loop's bit
+    /// for bit, and a Cholesky factor (nalgebra's, to rounding).
+    #[test]
+    fn cholesky_is_the_textbook_loop_bit_for_bit() {
+        let n = 40;
+        let b = DMatrix::from_fn(n, n, |i, j| ((i * 31 + j * 17) % 23) as f64 / 7.0 - 1.5);
+        let c = &b * b.transpose() + DMatrix::identity(n, n) * 0.5;
+        let mut l = vec![f64::NAN; n * n];
+        assert!(cholesky(n, c.as_slice(), &mut l));
+        // Textbook: L[i][j] = (c_ij − Σ_{k<j} L[i][k] L[j][k]) / L[j][j], row by row.
+        let mut t = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                let mut s = c[(i, j)];
+                for k in 0..j {
+                    s -= t[i * n + k] * t[j * n + k];
+                }
+                t[i * n + j] = if i == j { s.sqrt() } else { s / t[j * n + j] };
+            }
+        }
+        let reference = c.clone().cholesky().expect("SPD").l();
+        for i in 0..n {
+            for j in 0..n {
+                let ours = l[j * n + i];
+                assert_eq!(ours.to_bits(), t[i * n + j].to_bits(), "L[{i}][{j}]");
+                assert!((ours - reference[(i, j)]).abs() < 1e-12, "L[{i}][{j}] vs nalgebra");
+            }
+        }
+        let mut not_pd = c.clone();
+        not_pd[(n - 1, n - 1)] = -1.0;
+        assert!(!cholesky(n, not_pd.as_slice(), &mut l));
     }
 }

@@ -13,9 +13,18 @@ pub fn space() -> ViaPointSpace {
 
 /// The reference's cost of candidate `c`: `T + 1000·(points inside the box)/K +
 /// 1000·(limit violations)/(D·K)`.
+#[inline]
 pub fn cost(space: &ViaPointSpace, ro: &Rollouts, c: usize) -> f64 {
     let (t, viol) = ro.duration_and_violations(c, &space.v_max, &space.a_max);
-    let k_pts = ro.pos.nrows();
-    let inside = (0..k_pts).filter(|&k| (0..5).all(|j| (ro.position(c, k, j) - 0.5).abs() < 0.25)).count();
+    let k_pts = ro.n_phases();
+    // Branch-free over the five joints (`&`, not `&&`: which joint leaves the box first is
+    // unpredictable), unrolled by the fixed size.
+    let inside: usize = ro
+        .phases(c)
+        .map(|p| {
+            let q: &[f64; 5] = p.try_into().expect("five joints");
+            usize::from(q.iter().fold(true, |a, q| a & ((q - 0.5).abs() < 0.25)))
+        })
+        .sum();
     t + 1000.0 * inside as f64 / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
 }

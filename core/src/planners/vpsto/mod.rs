@@ -6,9 +6,10 @@
 //! The search runs in the whitened coordinates of the minimum-acceleration prior
 //! ([`MinAccelerationPrior`]): via-points of joint `j` are `p_j = μ_j + L x_j`, so that
 //! CMA-ES starts from an isotropic distribution that already prefers smooth motions (as the
-//! reference implementation does). The population is rolled out with one matrix product
-//! per quantity: positions, phase velocities and phase accelerations at the K phases of all
-//! candidates.
+//! reference implementation does). The population is rolled out with one small matrix
+//! product per knot quantity (positions, phase velocities and phase accelerations at the N
+//! knots of all candidates), from which the positions at the K phases and the extremes of
+//! velocity and acceleration follow segment by segment.
 //!
 //! [`ViaPointSpace`] + [`optimize`] are generic in the number of joints (used by the
 //! reference-mirror point-robot benchmark); [`plan`] is the crane planner.
@@ -22,7 +23,7 @@ use crate::planners::validation::{Validation, validate};
 use crate::planners::{RunControl, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, MinAccelerationPrior, Spline, SplineBasis, crane_trajectory};
 use cmaes::{Cmaes, CmaesOptions};
-use nalgebra::{DMatrix, DMatrixView};
+use nalgebra::DMatrix;
 
 /// Search space of one VP-STO problem: `D` joints, `N` knots (start, N−2 free via-points,
 /// goal), `K` evaluation phases. Candidate vectors are whitened and joint-major:
@@ -37,11 +38,11 @@ pub struct ViaPointSpace {
     pub a_max: Vec<f64>,
     pub basis: SplineBasis,
     pub prior: MinAccelerationPrior,
-    /// Whitened bases `Φ L` of the position at the K phases (K × (N−2)) and, transposed,
-    /// of the phase velocity and acceleration at the N knots ((N−2) × N).
+    /// Whitened bases `Φ L`, transposed, of the position, phase velocity and phase
+    /// acceleration at the N knots ((N−2) × N each).
     w: [DMatrix<f64>; 3],
-    /// Their constant parts: boundary knots plus the prior mean (K × D for the positions;
-    /// D × N for the knot quantities, so that one knot's D values are contiguous).
+    /// Their constant parts: boundary knots plus the prior mean (D × N, so that one knot's
+    /// D values are contiguous).
     c: [DMatrix<f64>; 3],
     segments: SegmentSamples,
 }
@@ -75,39 +76,108 @@ impl SegmentSamples {
         SegmentSamples { h, ranges, tau }
     }
 
-    /// Largest |q'| and |q''| over the evaluation phases of every column (candidate ×
-    /// joint) at once. `v` and `a` hold the knot phase velocities and accelerations knot by
-    /// knot (`v[i·cols + c]`). On a segment the acceleration is linear and the velocity
-    /// quadratic, `q'(τ) = v_i + a_i τ + (a_{i+1} − a_i) τ²/(2h)`: |q''| peaks at the
-    /// segment's first or last phase, and |q'| is evaluated at each phase — from four
-    /// numbers per segment instead of a row of the basis, and vectorised over the columns.
-    fn extremes(&self, cols: usize, v: &[f64], a: &[f64], out: &mut Extremes) {
+    /// Positions at the evaluation phases and the largest |q'| and |q''| over them, for
+    /// every column (candidate × joint) at once. `q`, `v` and `a` hold the knot positions,
+    /// phase velocities and phase accelerations knot by knot (`v[i·cols + c]`); `pos`
+    /// receives the positions phase by phase (`pos[k·cols + c]`). On a segment the
+    /// acceleration is linear, `q''(τ) = a_i + (a_{i+1} − a_i) τ/h`, so the spline is the
+    /// cubic `q(τ) = q_i + v_i τ + a_i τ²/2 + (a_{i+1} − a_i) τ³/(6h)`: |q''| peaks at the
+    /// segment's first or last phase, and q and q' are evaluated at each phase from four
+    /// numbers per segment (instead of a row of the K-phase basis), vectorised over the
+    /// columns.
+    ///
+    /// Dispatched at run time to the widest SIMD level the CPU has (`pulp`: AVX2 on
+    /// x86-64 where present). The arithmetic is element-wise, without fused multiply-adds
+    /// (Rust never contracts `a * b + c`), so every level gives bit-identical results.
+    fn evaluate(&self, cols: usize, q: &[f64], v: &[f64], a: &[f64], pos: &mut [f64], out: &mut Extremes) {
+        /// The call as a `pulp` operation: `with_simd` is inlined into a function compiled
+        /// for the detected level, and `evaluate_scalar` into it (a closure is not).
+        struct Op<'a> {
+            seg: &'a SegmentSamples,
+            cols: usize,
+            knots: [&'a [f64]; 3],
+            pos: &'a mut [f64],
+            out: &'a mut Extremes,
+        }
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                let [q, v, a] = self.knots;
+                self.seg.evaluate_scalar(self.cols, q, v, a, self.pos, self.out);
+            }
+        }
+        pulp::Arch::new().dispatch(Op { seg: self, cols, knots: [q, v, a], pos, out });
+    }
+
+    /// [`Self::evaluate`]'s arithmetic, in blocks of `B` columns whose segment
+    /// coefficients stay in registers while the segment's phases are run through (one store
+    /// per position instead of six loads and two stores); the last `cols % B` columns one
+    /// by one, with the same expressions.
+    #[inline(always)]
+    fn evaluate_scalar(
+        &self,
+        cols: usize,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        pos: &mut [f64],
+        out: &mut Extremes,
+    ) {
+        const B: usize = 8;
         let inv_h = 1.0 / self.h;
         out.vel.clear();
         out.vel.resize(cols, 0.0);
         out.acc.clear();
         out.acc.resize(cols, 0.0);
-        out.slope.resize(cols, 0.0);
+        // `max` by comparison (the values are finite): f64::max's NaN rules cost four
+        // extra instructions per element here.
+        let max = |m: f64, x: f64| if x > m { x } else { m };
+        let blocks = cols / B * B;
         for (i, r) in self.ranges.iter().enumerate() {
             let Some((f, l)) = *r else { continue };
-            let (v0, a0, a1) = (
-                &v[i * cols..(i + 1) * cols],
-                &a[i * cols..(i + 1) * cols],
-                &a[(i + 1) * cols..(i + 2) * cols],
-            );
             let (tf, tl) = (self.tau[f], self.tau[l]);
-            // `max` by comparison (the values are finite): f64::max's NaN rules cost
-            // four extra instructions per element here.
-            let max = |m: f64, x: f64| if x > m { x } else { m };
-            for (((half_slope, acc), &a0), &a1) in out.slope.iter_mut().zip(&mut out.acc).zip(a0).zip(a1) {
+            let taus = &self.tau[f..=l];
+            let column = |c: usize, vel: &mut f64, acc: &mut f64, pos: &mut [f64]| {
+                let (q0, v0, a0, a1) =
+                    (q[i * cols + c], v[i * cols + c], a[i * cols + c], a[(i + 1) * cols + c]);
                 let da = (a1 - a0) * inv_h;
-                *half_slope = 0.5 * da;
+                let (hs, j6) = (0.5 * da, da / 6.0);
                 *acc = max(max(*acc, (a0 + da * tf).abs()), (a0 + da * tl).abs());
-            }
-            for &t in &self.tau[f..=l] {
-                for (((vel, &v0), &a0), &hs) in out.vel.iter_mut().zip(v0).zip(a0).zip(&out.slope) {
+                for (n, &t) in taus.iter().enumerate() {
                     *vel = max(*vel, (v0 + t * (a0 + hs * t)).abs());
+                    pos[(f + n) * cols + c] = q0 + t * (v0 + t * (0.5 * a0 + t * j6));
                 }
+            };
+            for c0 in (0..blocks).step_by(B) {
+                let seg = i * cols + c0;
+                let next = (i + 1) * cols + c0;
+                let q0: [f64; B] = q[seg..seg + B].try_into().expect("block");
+                let v0: [f64; B] = v[seg..seg + B].try_into().expect("block");
+                let a0: [f64; B] = a[seg..seg + B].try_into().expect("block");
+                let a1: [f64; B] = a[next..next + B].try_into().expect("block");
+                let da: [f64; B] = std::array::from_fn(|m| (a1[m] - a0[m]) * inv_h);
+                let hs: [f64; B] = std::array::from_fn(|m| 0.5 * da[m]);
+                let j6: [f64; B] = std::array::from_fn(|m| da[m] / 6.0);
+                let acc = &mut out.acc[c0..c0 + B];
+                for m in 0..B {
+                    acc[m] = max(max(acc[m], (a0[m] + da[m] * tf).abs()), (a0[m] + da[m] * tl).abs());
+                }
+                let mut vel: [f64; B] = out.vel[c0..c0 + B].try_into().expect("block");
+                for (n, &t) in taus.iter().enumerate() {
+                    let p: &mut [f64; B] =
+                        (&mut pos[(f + n) * cols + c0..(f + n) * cols + c0 + B]).try_into().expect("block");
+                    for m in 0..B {
+                        vel[m] = max(vel[m], (v0[m] + t * (a0[m] + hs[m] * t)).abs());
+                        p[m] = q0[m] + t * (v0[m] + t * (0.5 * a0[m] + t * j6[m]));
+                    }
+                }
+                out.vel[c0..c0 + B].copy_from_slice(&vel);
+            }
+            for c in blocks..cols {
+                let (mut vel, mut acc) = (out.vel[c], out.acc[c]);
+                column(c, &mut vel, &mut acc, pos);
+                (out.vel[c], out.acc[c]) = (vel, acc);
             }
         }
     }
@@ -125,22 +195,28 @@ impl SegmentSamples {
     }
 }
 
-/// Largest |q'| and |q''| over the K phases per column, and scratch.
+/// Largest |q'| and |q''| over the K phases per column.
 #[derive(Clone, Debug, Default)]
 struct Extremes {
     vel: Vec<f64>,
     acc: Vec<f64>,
-    slope: Vec<f64>,
 }
 
 /// A population rolled out (columns `c = k·D + j`: candidate k, joint j): positions at the
-/// K phases (K × D·λ) and phase velocities and accelerations at the N knots (D·λ × N, so
-/// that one knot's values of all columns are contiguous), with each column's largest
-/// |q'| and |q''| over the K phases, from which [`Rollouts::duration`] follows.
+/// K phases (phase-major: one phase's values of all columns are contiguous, so one
+/// candidate's D joints at a phase are too) and positions, phase velocities and phase
+/// accelerations at the N knots (D·λ × N, so that one knot's values of all columns are
+/// contiguous), with each column's largest |q'| and |q''| over the K phases, from which
+/// [`Rollouts::duration`] follows.
 #[derive(Clone, Debug)]
 pub struct Rollouts {
     pub dof: usize,
-    pub pos: DMatrix<f64>,
+    /// Number of columns (D·λ).
+    cols: usize,
+    /// Positions at the K phases, `pos[k·cols + c]`.
+    pos: Vec<f64>,
+    /// Positions at the knots, D·λ × N.
+    pub knot_pos: DMatrix<f64>,
     /// Phase velocities at the knots, D·λ × N.
     pub knot_vel: DMatrix<f64>,
     /// Phase accelerations at the knots, D·λ × N.
@@ -152,15 +228,15 @@ pub struct Rollouts {
 }
 
 impl Rollouts {
-    fn column(m: &DMatrix<f64>, c: usize) -> &[f64] {
-        let k = m.nrows();
-        &m.as_slice()[c * k..(c + 1) * k]
-    }
-
     /// Largest |q'| and |q''| over the K phases of candidate `cand`, joint `j`.
     fn extremes(&self, cand: usize, j: usize) -> (f64, f64) {
         let c = cand * self.dof + j;
         (self.extremes.vel[c], self.extremes.acc[c])
+    }
+
+    /// Number of evaluation phases K.
+    pub fn n_phases(&self) -> usize {
+        self.segments.tau.len()
     }
 
     /// Closed-form minimal duration of candidate `cand` (see [`crate::trajectory::min_duration`]).
@@ -173,6 +249,7 @@ impl Rollouts {
     /// to rounding — the reference's cost still counts them). The joints' largest |q'| and
     /// |q''| give `T`, and only a joint whose largest value exceeds the limit at `T` is
     /// scanned again.
+    #[inline]
     pub fn duration_and_violations(&self, cand: usize, v_max: &[f64], a_max: &[f64]) -> (f64, usize) {
         const MAX_DOF: usize = 16;
         assert!(self.dof <= MAX_DOF, "at most {MAX_DOF} joints");
@@ -225,14 +302,23 @@ impl Rollouts {
         n
     }
 
-    /// Positions of candidate `cand`, joint `j`, at the K phases.
-    pub fn positions(&self, cand: usize, j: usize) -> &[f64] {
-        Self::column(&self.pos, cand * self.dof + j)
+    /// The D joint positions of candidate `cand` at phase index `k`.
+    #[inline]
+    pub fn phase(&self, cand: usize, k: usize) -> &[f64] {
+        let at = k * self.cols + cand * self.dof;
+        &self.pos[at..at + self.dof]
+    }
+
+    /// The D joint positions of candidate `cand` at each of the K phases, in order.
+    #[inline]
+    pub fn phases(&self, cand: usize) -> impl Iterator<Item = &[f64]> + '_ {
+        let at = cand * self.dof;
+        self.pos.chunks_exact(self.cols.max(1)).map(move |p| &p[at..at + self.dof])
     }
 
     /// Position of candidate `cand`, joint `j`, at phase index `k`.
     pub fn position(&self, cand: usize, k: usize, j: usize) -> f64 {
-        self.pos[(k, cand * self.dof + j)]
+        self.pos[k * self.cols + cand * self.dof + j]
     }
 }
 
@@ -259,10 +345,8 @@ impl ViaPointSpace {
         let basis = SplineBasis::new(n_knots, phases);
         let at_knots = SplineBasis::new(n_knots, &crate::trajectory::uniform_phases(n_knots));
         let nv = n_knots - 2;
-        let mats = [&basis.pos, &at_knots.vel, &at_knots.acc];
-        let mut w = mats.map(|m| m.columns(1, nv) * &prior.chol);
-        w[1] = w[1].transpose();
-        w[2] = w[2].transpose();
+        let mats = [&at_knots.pos, &at_knots.vel, &at_knots.acc];
+        let w = mats.map(|m| (m.columns(1, nv) * &prior.chol).transpose());
         let c = mats.map(|m| {
             DMatrix::from_fn(m.nrows(), dof, |r, j| {
                 let (q0, qt) = (start[j], goal[j]);
@@ -272,9 +356,8 @@ impl ViaPointSpace {
                 }
                 s
             })
+            .transpose()
         });
-        let [c_pos, c_vel, c_acc] = c;
-        let c = [c_pos, c_vel.transpose(), c_acc.transpose()];
         ViaPointSpace {
             dof,
             n_knots,
@@ -347,7 +430,9 @@ impl ViaPointSpace {
     pub fn rollout(&self, pop: &[f64]) -> Rollouts {
         let mut ro = Rollouts {
             dof: self.dof,
-            pos: DMatrix::zeros(0, 0),
+            cols: 0,
+            pos: Vec::new(),
+            knot_pos: DMatrix::zeros(0, 0),
             knot_vel: DMatrix::zeros(0, 0),
             knot_acc: DMatrix::zeros(0, 0),
             segments: self.segments.clone(),
@@ -358,27 +443,18 @@ impl ViaPointSpace {
         ro
     }
 
-    /// [`Self::rollout`] into reused matrices (no allocation once they have the size):
-    /// the optimiser calls this every generation.
+    /// [`Self::rollout`] into reused buffers (no allocation once they have the size): the
+    /// optimiser calls this every generation. The knot quantities are three small products
+    /// `Xᵀ W` (D·λ × N each); the positions at the K phases follow from them segment by
+    /// segment ([`SegmentSamples::evaluate`]).
     pub fn rollout_into(&self, pop: &[f64], ro: &mut Rollouts) {
         let nv = self.n_knots - 2;
         let cols = pop.len() / nv;
-        let x = DMatrixView::from_slice(pop, nv, cols);
         ro.dof = self.dof;
-        let k = self.w[0].nrows();
-        if ro.pos.shape() != (k, cols) {
-            ro.pos = DMatrix::zeros(k, cols);
-        }
-        // The constant part first, then the product added onto it in one pass.
-        let c = self.c[0].as_slice();
-        for (col, out) in ro.pos.as_mut_slice().chunks_exact_mut(k).enumerate() {
-            let j = col % self.dof;
-            out.copy_from_slice(&c[j * k..(j + 1) * k]);
-        }
-        ro.pos.gemm(1.0, &self.w[0], &x, 1.0);
-        // Knot quantities transposed (column × knot), from a contiguous copy of Xᵀ: a
-        // strided view would do without the copy, but nalgebra 0.34.2's small-matrix gemm
-        // path reads past the end of strided columns (see docs/DECISIONS.md).
+        ro.cols = cols;
+        // Xᵀ as a contiguous copy: a strided view would do without the copy, but nalgebra
+        // 0.34.2's small-matrix gemm path reads past the end of strided columns (see
+        // docs/DECISIONS.md).
         if ro.xt.shape() != (cols, nv) {
             ro.xt = DMatrix::zeros(cols, nv);
         }
@@ -389,10 +465,11 @@ impl ViaPointSpace {
         }
         let xt = &ro.xt;
         let n = self.n_knots;
-        for (q, m) in [(1, &mut ro.knot_vel), (2, &mut ro.knot_acc)] {
+        for (q, m) in [(0, &mut ro.knot_pos), (1, &mut ro.knot_vel), (2, &mut ro.knot_acc)] {
             if m.shape() != (cols, n) {
                 *m = DMatrix::zeros(cols, n);
             }
+            // The constant part first, then the product added onto it.
             let rows = self.c[q].as_slice().chunks_exact(self.dof);
             for (out, row) in m.as_mut_slice().chunks_exact_mut(cols.max(1)).zip(rows) {
                 for o in out.chunks_exact_mut(self.dof) {
@@ -401,7 +478,15 @@ impl ViaPointSpace {
             }
             m.gemm(1.0, xt, &self.w[q], 1.0);
         }
-        self.segments.extremes(cols, ro.knot_vel.as_slice(), ro.knot_acc.as_slice(), &mut ro.extremes);
+        ro.pos.resize(self.segments.tau.len() * cols, 0.0);
+        self.segments.evaluate(
+            cols,
+            ro.knot_pos.as_slice(),
+            ro.knot_vel.as_slice(),
+            ro.knot_acc.as_slice(),
+            &mut ro.pos,
+            &mut ro.extremes,
+        );
     }
 }
 
@@ -454,11 +539,26 @@ fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
     cost: &F,
 ) {
     let dim = space.dim();
+    /// The costs of a rolled-out chunk as a `pulp` operation, so that a cost function
+    /// inlined into it is compiled for the CPU's SIMD level (results are the same at
+    /// every level: no fused multiply-adds).
+    struct Costs<'a, F> {
+        ro: &'a Rollouts,
+        out: &'a mut [f64],
+        cost: &'a F,
+    }
+    impl<F: Fn(&Rollouts, usize) -> f64> pulp::WithSimd for Costs<'_, F> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            for (i, v) in self.out.iter_mut().enumerate() {
+                *v = (self.cost)(self.ro, i);
+            }
+        }
+    }
     let chunk = |ro: &mut Rollouts, first: usize, out: &mut [f64]| {
         space.rollout_into(&pop[first * dim..(first + out.len()) * dim], ro);
-        for (i, v) in out.iter_mut().enumerate() {
-            *v = cost(ro, i);
-        }
+        pulp::Arch::new().dispatch(Costs { ro, out, cost });
     };
     #[cfg(feature = "parallel")]
     if parallel {
@@ -470,7 +570,9 @@ fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
         return;
     }
     let _ = parallel;
-    const CHUNK: usize = 10;
+    // Eight candidates: a chunk's rollouts stay in L1/L2, and for five joints its 40
+    // columns are whole SIMD blocks of `SegmentSamples::evaluate`.
+    const CHUNK: usize = 64;
     for (c, o) in out.chunks_mut(CHUNK).enumerate() {
         chunk(ro, c * CHUNK, o);
     }
@@ -575,10 +677,10 @@ fn crane_cost(
     let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
     let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
     let t = ro.duration(cand, &v_max, &a_max);
-    let k_pts = ro.pos.nrows();
+    let k_pts = ro.n_phases();
     let mut penalty = 0.0;
-    for k in 0..k_pts {
-        let qa = ActuatedVector::from_fn(|j, _| ro.position(cand, k, j));
+    for p in ro.phases(cand) {
+        let qa = ActuatedVector::from_column_slice(p);
         let q = hanging.configuration(&qa);
         let (lo, hi) = limits.position_bounds(&q);
         for &i in &ACTUATED {
