@@ -1,0 +1,157 @@
+#!/usr/bin/env bash
+# One command per scenario for every table and figure kind of the thesis' §4.2
+# (docs/REPRODUCTION.md): data generation → training of the chosen nets → eval reports →
+# net-size sweeps (Tables 4.4–4.8) → optimiser and data-amount studies (Figs. 4.4, 4.9,
+# scenario none) → robustness study (§4.2.2, scenario wall).
+#
+#   scripts/reproduce.sh none|wall|trees [--size shipped|thesis|quick] [--out DIR] [--only STEPS]
+#
+#   --size shipped  the data sizes of the shipped nets (2 000–3 000 training trajectories,
+#                   1 500 test problems) — the default; the data sets exist after one run
+#          thesis   the thesis' sizes (18 000 none, 58 000 wall, 140 layouts × 1 000 trees)
+#          quick    a smoke test: tens of trajectories, 2 epochs, one sweep cell (minutes)
+#   --out DIR       reports, sweeps and nets (default repro/<scenario>-<size>)
+#   --only STEPS    comma-separated subset of: data,train,eval,sweep,studies,robust
+#
+# Every step is resumable: `generate` continues a data set shard by shard, `sweep` skips
+# finished cells, and a trained net or a finished report is not redone. Re-running the
+# command after a kill picks up where it stopped. Environment: CRANEPLAN (the binary;
+# default: target/release/craneplan, built if missing), DATA (data root, default data).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+scenario=${1:-}
+case "$scenario" in none | wall | trees) shift ;; *)
+    sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'
+    exit 2
+    ;;
+esac
+size=shipped
+out=
+only=data,train,eval,sweep,studies,robust
+while [ $# -gt 0 ]; do
+    case "$1" in
+    --size) size=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --only) only=$2; shift 2 ;;
+    *) echo "reproduce.sh: unknown argument '$1'" >&2; exit 2 ;;
+    esac
+done
+case "$size" in shipped | thesis | quick) ;; *) echo "reproduce.sh: --size must be shipped, thesis or quick" >&2; exit 2 ;; esac
+out=${out:-repro/$scenario-$size}
+data=${DATA:-data}
+want() { [[ ",$only," == *",$1,"* ]]; }
+
+bin=${CRANEPLAN:-target/release/craneplan}
+if [ ! -x "$bin" ]; then
+    echo "reproduce.sh: building $bin (cargo build --release)"
+    cargo build --release -p craneplan-app
+fi
+run() {
+    echo "+ craneplan $*"
+    "$bin" "$@"
+}
+
+# Sizes: training trajectories per expert, test problems, goals per tree layout, epochs.
+epochs=() grid_small=""
+case "$size" in
+shipped) n_vp=2000 n_oc=2000 n_test=1500 n_trees=3000 ;;
+thesis) n_vp=18000 n_oc=18000 n_test=1500 n_trees=140000
+    [ "$scenario" = wall ] && n_vp=58000 n_oc=58000 ;;
+quick) n_vp=40 n_oc=20 n_test=20 n_trees=40 epochs=(--epochs 2) grid_small=1 ;;
+esac
+per_layout_train=100 per_layout_test=150
+if [ "$size" = thesis ]; then per_layout_train=1000; fi
+if [ "$size" = quick ]; then per_layout_train=20 per_layout_test=10; fi
+suffix=""
+[ "$size" = shipped ] || suffix="-$size"
+
+# The experts' clearance in the training data (docs/DECISIONS.md): VP-STO 15 cm, iLQR to
+# the truck 25 cm (none) / 15 cm (wall). Test sets keep the default expert settings.
+vp_train=$data/$scenario-vpsto-c15$suffix
+vp_test=$data/$scenario-vpsto-test$n_test$suffix
+oc_train=$data/$scenario-ilqr-c$([ "$scenario" = none ] && echo 25 || echo 15)$suffix
+oc_test=$data/$scenario-ilqr-test$n_test$suffix
+oc_clear=$([ "$scenario" = none ] && echo 0.25 || echo 0.15)
+if [ "$scenario" = trees ]; then
+    vp_train=$data/trees-vpsto-train$suffix
+    vp_test=$data/trees-vpsto-test$n_test$suffix
+fi
+mkdir -p "$out/models"
+
+if want data; then
+    if [ "$scenario" = trees ]; then
+        run generate --scenario trees --expert vpsto --count "$n_trees" --per-layout "$per_layout_train" --seed 1 --out "$vp_train"
+        run generate --scenario trees --expert vpsto --count "$n_test" --per-layout "$per_layout_test" --seed 1001 --out "$vp_test"
+    else
+        run generate --scenario "$scenario" --expert vpsto --count "$n_vp" --seed 1 --clearance 0.15 --out "$vp_train"
+        run generate --scenario "$scenario" --expert vpsto --count "$n_test" --seed 1001 --out "$vp_test"
+        run generate --scenario "$scenario" --expert ilqr --count "$n_oc" --seed 1 --clearance "$oc_clear" --out "$oc_train"
+        run generate --scenario "$scenario" --expert ilqr --count "$n_test" --seed 1001 --out "$oc_test"
+    fi
+fi
+
+# The thesis' chosen nets: via-point 1×128 / 2×128 / 5×128, control 3×128 (none) and 3×128
+# (wall; the thesis chose 3×512, our sweep finds 3×128 as good).
+case "$scenario" in
+none) vp_arch=(1 128) vp_epochs=(--epochs 25) ;;
+wall) vp_arch=(2 128) vp_epochs=(--epochs 25) ;;
+trees) vp_arch=(5 128) vp_epochs=(--epochs 50) ;;
+esac
+oc_epochs=(--epochs 50)
+if [ -n "$grid_small" ]; then vp_epochs=("${epochs[@]}") oc_epochs=("${epochs[@]}"); fi
+vp_model=$out/models/via-point-$scenario.safetensors
+oc_model=$out/models/control-$scenario.safetensors
+if want train; then
+    [ -f "$vp_model" ] || run train --data "$vp_train" --policy via-point --layers "${vp_arch[0]}" --width "${vp_arch[1]}" \
+        "${vp_epochs[@]}" --seed 1 --out "$vp_model"
+    if [ "$scenario" != trees ]; then
+        [ -f "$oc_model" ] || run train --data "$oc_train" --policy control --layers 3 --width 128 "${oc_epochs[@]}" \
+            --seed 1 --out "$oc_model"
+    fi
+fi
+
+if want eval; then
+    [ -f "$out/$scenario-vp/report.md" ] || run eval --model "$vp_model" --test "$vp_test" --report "$out/$scenario-vp"
+    if [ "$scenario" != trees ]; then
+        [ -f "$out/$scenario-oc/report.md" ] || run eval --model "$oc_model" --test "$oc_test" --report "$out/$scenario-oc"
+    fi
+fi
+
+# Net-size sweeps in the thesis' grids (Tables 4.4–4.8).
+if want sweep; then
+    if [ -n "$grid_small" ]; then
+        vp_grid=(--layers 1 --widths 32) oc_grid=(--layers 2 --widths 32)
+    else
+        case "$scenario" in
+        none) vp_grid=(--layers 1,2,3 --widths 32,128,512) oc_grid=(--layers 2,3 --widths 32,128,512) ;;
+        wall) vp_grid=(--layers 1,2,3 --widths 32,128,512) oc_grid=(--layers 2,3,4 --widths 32,128,512) ;;
+        trees) vp_grid=(--layers 2,3,4,5 --widths 128,512,1024) ;;
+        esac
+    fi
+    table_vp=$(case "$scenario" in none) echo t44 ;; wall) echo t46 ;; trees) echo t48 ;; esac)
+    run sweep --data "$vp_train" --test "$vp_test" "${vp_grid[@]}" "${epochs[@]}" --out "$out/$table_vp"
+    if [ "$scenario" != trees ]; then
+        table_oc=$([ "$scenario" = none ] && echo t45 || echo t47)
+        run sweep --data "$oc_train" --test "$oc_test" "${oc_grid[@]}" "${epochs[@]}" --out "$out/$table_oc"
+    fi
+fi
+
+# Optimiser comparison (Fig. 4.4) and amount of training data (Fig. 4.9): scenario none.
+if want studies && [ "$scenario" = none ]; then
+    run sweep --data "$vp_train" --layers 1 --widths 128 --optimizers adam,sgd "${epochs[@]}" --out "$out/opt"
+    fractions=$(python3 -c "n=$n_vp; print(','.join(str(max(1, n * k // 8)) for k in (1, 2, 4, 8)))")
+    run sweep --data "$vp_train" --test "$vp_test" --layers 1 --widths 128 --train-trajectories "$fractions" "${epochs[@]}" --out "$out/data"
+fi
+
+# Robustness (§4.2.2): grapple mass × 2.5, centre of gravity moved 16 cm; the wall control
+# net and the iLQR expert (success within 90 steps) on the nominal and the modified crane.
+if want robust && [ "$scenario" = wall ]; then
+    limit=()
+    if [ -n "$grid_small" ]; then limit=(--limit 5); fi
+    [ -f "$out/nominal-wall-oc/report.md" ] || run eval --model "$oc_model" --test "$oc_test" --report "$out/nominal-wall-oc" \
+        --until-goal 90 --rerun-expert 40 --expert-step-cap 90 "${limit[@]}"
+    [ -f "$out/robust-wall-oc/report.md" ] || run --crane docs/reproduction/robust-crane/crane.toml eval --model "$oc_model" \
+        --test "$oc_test" --report "$out/robust-wall-oc" --until-goal 90 --rerun-expert 40 --expert-step-cap 90 "${limit[@]}"
+fi
+echo "reproduce.sh: $scenario ($size) done; reports under $out"
