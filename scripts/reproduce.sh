@@ -66,16 +66,17 @@ if [ "$size" = quick ]; then per_layout_train=20 per_layout_test=10; fi
 suffix=""
 [ "$size" = shipped ] || suffix="-$size"
 
+# Training sets carry the size in their name (shipped: none); test sets only their count.
 # The experts' clearance in the training data (docs/DECISIONS.md): VP-STO 15 cm, iLQR to
 # the truck 25 cm (none) / 15 cm (wall). Test sets keep the default expert settings.
 vp_train=$data/$scenario-vpsto-c15$suffix
-vp_test=$data/$scenario-vpsto-test$n_test$suffix
+vp_test=$data/$scenario-vpsto-test$n_test
 oc_train=$data/$scenario-ilqr-c$([ "$scenario" = none ] && echo 25 || echo 15)$suffix
-oc_test=$data/$scenario-ilqr-test$n_test$suffix
+oc_test=$data/$scenario-ilqr-test$n_test
 oc_clear=$([ "$scenario" = none ] && echo 0.25 || echo 0.15)
 if [ "$scenario" = trees ]; then
     vp_train=$data/trees-vpsto-train$suffix
-    vp_test=$data/trees-vpsto-test$n_test$suffix
+    vp_test=$data/trees-vpsto-test$n_test
 fi
 mkdir -p "$out/models"
 
@@ -147,11 +148,11 @@ fi
 # Robustness (§4.2.2): grapple mass × 2.5, centre of gravity moved 16 cm; the wall control
 # net and the iLQR expert (success within 90 steps) on the nominal and the modified crane.
 if want robust && [ "$scenario" = wall ]; then
-    limit=()
-    if [ -n "$grid_small" ]; then limit=(--limit 5); fi
+    limit=(--rerun-expert 300)
+    if [ -n "$grid_small" ]; then limit=(--limit 5 --rerun-expert 5); fi
     [ -f "$out/nominal-wall-oc/report.md" ] || run eval --model "$oc_model" --test "$oc_test" --report "$out/nominal-wall-oc" \
-        --until-goal 90 --rerun-expert 40 --expert-step-cap 90 "${limit[@]}"
+        --until-goal 90 --expert-step-cap 90 "${limit[@]}"
     [ -f "$out/robust-wall-oc/report.md" ] || run --crane docs/reproduction/robust-crane/crane.toml eval --model "$oc_model" \
-        --test "$oc_test" --report "$out/robust-wall-oc" --until-goal 90 --rerun-expert 40 --expert-step-cap 90 "${limit[@]}"
+        --test "$oc_test" --report "$out/robust-wall-oc" --until-goal 90 --expert-step-cap 90 "${limit[@]}"
 fi
 echo "reproduce.sh: $scenario ($size) done; reports under $out"
