@@ -81,6 +81,9 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
 
     let role = if a.listen { Role::Listen } else { Role::Connect };
     let mut publisher = Publisher::open(&a.endpoint, role)?;
+    // A counted run: every state reaches the bridge (waiting on a full queue rather than
+    // dropping), so counts and latencies are over all of them.
+    publisher.block_states();
     for (kind, _) in &runs {
         publisher.declare_planner(kind.name())?;
     }

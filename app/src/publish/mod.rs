@@ -25,6 +25,7 @@ use std::collections::BTreeMap;
 use std::collections::btree_map::Entry;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use zenoh::Wait;
+use zenoh::qos::CongestionControl;
 
 /// Default endpoint: loopback TCP (zenoh's usual port).
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
@@ -42,8 +43,11 @@ pub fn trajectory_key(planner: &str) -> String {
     format!("craneplan/trajectory/{planner}")
 }
 
+/// Key prefix of the per-planner state streams.
+const STATE_PREFIX: &str = "craneplan/state/";
+
 pub fn state_key(planner: &str) -> String {
-    format!("craneplan/state/{planner}")
+    format!("{STATE_PREFIX}{planner}")
 }
 
 /// How the session reaches its peers.
@@ -202,6 +206,8 @@ pub struct Publisher {
     session: zenoh::Session,
     scene: zenoh::pubsub::Publisher<'static>,
     keys: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    /// Whether state messages wait for a full transmit queue ([`Self::block_states`]).
+    block_states: bool,
 }
 
 impl std::fmt::Debug for Publisher {
@@ -216,18 +222,37 @@ impl Publisher {
         let session = zenoh::open(config(endpoint, role)?)
             .wait()
             .map_err(|e| anyhow!("cannot open a zenoh session on {endpoint}: {e}"))?;
-        let scene =
-            session.declare_publisher(SCENE_KEY).wait().map_err(|e| anyhow!("zenoh publisher: {e}"))?;
-        Ok(Publisher { session, scene, keys: BTreeMap::new() })
+        let scene = session
+            .declare_publisher(SCENE_KEY)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(|e| anyhow!("zenoh publisher: {e}"))?;
+        Ok(Publisher { session, scene, keys: BTreeMap::new(), block_states: false })
+    }
+
+    /// Let state messages wait when the transmit queue is full instead of being dropped
+    /// (zenoh's default for a publisher). The scene and the trajectories always wait: a
+    /// viewer needs every one of them. States are a stream where the newest wins, so the
+    /// workbench keeps dropping them rather than stall its frame; `craneplan publish`, which
+    /// sends a counted run (and measures its latency), blocks. Call before the planners'
+    /// publishers are declared.
+    pub fn block_states(&mut self) {
+        self.block_states = true;
     }
 
     fn publisher(&mut self, key: String) -> Result<&zenoh::pubsub::Publisher<'static>> {
         match self.keys.entry(key) {
             Entry::Occupied(e) => Ok(e.into_mut()),
             Entry::Vacant(e) => {
+                let drop_ok = e.key().starts_with(STATE_PREFIX) && !self.block_states;
                 let p = self
                     .session
                     .declare_publisher(e.key().clone())
+                    .congestion_control(if drop_ok {
+                        CongestionControl::Drop
+                    } else {
+                        CongestionControl::Block
+                    })
                     .wait()
                     .map_err(|err| anyhow!("zenoh publisher {}: {err}", e.key()))?;
                 Ok(e.insert(p))
