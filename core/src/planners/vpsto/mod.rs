@@ -86,12 +86,12 @@ impl SegmentSamples {
     /// numbers per segment (instead of a row of the K-phase basis), vectorised over the
     /// columns.
     ///
-    /// Dispatched at run time to the widest SIMD level the CPU has (`pulp`: AVX2 on
-    /// x86-64 where present). The arithmetic is element-wise, without fused multiply-adds
+    /// Dispatched at run time to the widest SIMD level the CPU has (`pulp`: AVX2 or
+    /// AVX-512 on x86-64 where present, the baseline elsewhere). The arithmetic is element-wise, without fused multiply-adds
     /// (Rust never contracts `a * b + c`), so every level gives bit-identical results.
     fn evaluate(&self, cols: usize, q: &[f64], v: &[f64], a: &[f64], pos: &mut [f64], out: &mut Extremes) {
         /// The call as a `pulp` operation: `with_simd` is inlined into a function compiled
-        /// for the detected level, and `evaluate_scalar` into it (a closure is not).
+        /// for the detected level, and `evaluate_kernel` into it (a closure would not be).
         struct Op<'a> {
             seg: &'a SegmentSamples,
             cols: usize,
@@ -104,7 +104,7 @@ impl SegmentSamples {
             #[inline(always)]
             fn with_simd<S: pulp::Simd>(self, _: S) {
                 let [q, v, a] = self.knots;
-                self.seg.evaluate_scalar(self.cols, q, v, a, self.pos, self.out);
+                self.seg.evaluate_kernel(self.cols, q, v, a, self.pos, self.out);
             }
         }
         pulp::Arch::new().dispatch(Op { seg: self, cols, knots: [q, v, a], pos, out });
@@ -115,7 +115,7 @@ impl SegmentSamples {
     /// per position instead of six loads and two stores); the last `cols % B` columns one
     /// by one, with the same expressions.
     #[inline(always)]
-    fn evaluate_scalar(
+    fn evaluate_kernel(
         &self,
         cols: usize,
         q: &[f64],
@@ -526,10 +526,9 @@ where
 }
 
 /// Cost of every candidate of a population (row per candidate) into `out`. The population
-/// is rolled out in chunks of a few candidates, each costed right after its rollout while
-/// it is still in cache (a whole population's rollouts are ~600 KB; a chunk's stay in
-/// L2). `ro` is the sequential path's buffer; with `parallel` rayon workers take small
-/// chunks with buffers of their own.
+/// is rolled out and then costed, in one chunk on the sequential path (λ = 50, five joints:
+/// ~200 KB of positions, in L2); `ro` is that path's buffer. With `parallel` rayon workers
+/// take chunks of two candidates with buffers of their own.
 fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
     space: &ViaPointSpace,
     pop: &[f64],
@@ -539,26 +538,11 @@ fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
     cost: &F,
 ) {
     let dim = space.dim();
-    /// The costs of a rolled-out chunk as a `pulp` operation, so that a cost function
-    /// inlined into it is compiled for the CPU's SIMD level (results are the same at
-    /// every level: no fused multiply-adds).
-    struct Costs<'a, F> {
-        ro: &'a Rollouts,
-        out: &'a mut [f64],
-        cost: &'a F,
-    }
-    impl<F: Fn(&Rollouts, usize) -> f64> pulp::WithSimd for Costs<'_, F> {
-        type Output = ();
-        #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) {
-            for (i, v) in self.out.iter_mut().enumerate() {
-                *v = (self.cost)(self.ro, i);
-            }
-        }
-    }
     let chunk = |ro: &mut Rollouts, first: usize, out: &mut [f64]| {
         space.rollout_into(&pop[first * dim..(first + out.len()) * dim], ro);
-        pulp::Arch::new().dispatch(Costs { ro, out, cost });
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = cost(ro, i);
+        }
     };
     #[cfg(feature = "parallel")]
     if parallel {
@@ -570,8 +554,8 @@ fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
         return;
     }
     let _ = parallel;
-    // Eight candidates: a chunk's rollouts stay in L1/L2, and for five joints its 40
-    // columns are whole SIMD blocks of `SegmentSamples::evaluate`.
+    // Up to 64 candidates at once: three knot products per generation. Chunks of 8 (whose
+    // positions stay in L1) measured slower, the gemm calls' overhead outweighing the cache.
     const CHUNK: usize = 64;
     for (c, o) in out.chunks_mut(CHUNK).enumerate() {
         chunk(ro, c * CHUNK, o);
