@@ -96,7 +96,7 @@ fi
 # (wall; the thesis chose 3×512, our sweep finds 3×128 as good).
 case "$scenario" in
 none) vp_arch=(1 128) vp_epochs=(--epochs 25) ;;
-wall) vp_arch=(2 128) vp_epochs=(--epochs 25) ;;
+wall) vp_arch=(2 128) vp_epochs=(--epochs 50) ;;
 trees) vp_arch=(5 128) vp_epochs=(--epochs 50) ;;
 esac
 oc_epochs=(--epochs 50)
