@@ -43,11 +43,8 @@ pub fn trajectory_key(planner: &str) -> String {
     format!("craneplan/trajectory/{planner}")
 }
 
-/// Key prefix of the per-planner state streams.
-const STATE_PREFIX: &str = "craneplan/state/";
-
 pub fn state_key(planner: &str) -> String {
-    format!("{STATE_PREFIX}{planner}")
+    format!("craneplan/state/{planner}")
 }
 
 /// How the session reaches its peers.
@@ -240,19 +237,23 @@ impl Publisher {
         self.block_states = true;
     }
 
-    fn publisher(&mut self, key: String) -> Result<&zenoh::pubsub::Publisher<'static>> {
+    /// How state messages meet a full transmit queue ([`Self::block_states`]).
+    fn state_congestion(&self) -> CongestionControl {
+        if self.block_states { CongestionControl::Block } else { CongestionControl::Drop }
+    }
+
+    fn publisher(
+        &mut self,
+        key: String,
+        congestion: CongestionControl,
+    ) -> Result<&zenoh::pubsub::Publisher<'static>> {
         match self.keys.entry(key) {
             Entry::Occupied(e) => Ok(e.into_mut()),
             Entry::Vacant(e) => {
-                let drop_ok = e.key().starts_with(STATE_PREFIX) && !self.block_states;
                 let p = self
                     .session
                     .declare_publisher(e.key().clone())
-                    .congestion_control(if drop_ok {
-                        CongestionControl::Drop
-                    } else {
-                        CongestionControl::Block
-                    })
+                    .congestion_control(congestion)
                     .wait()
                     .map_err(|err| anyhow!("zenoh publisher {}: {err}", e.key()))?;
                 Ok(e.insert(p))
@@ -264,8 +265,8 @@ impl Publisher {
     /// [`Self::matching`] covers them: zenoh drops what a fresh publisher sends before it
     /// has matched a subscriber (seen: the first trajectory of each planner lost).
     pub fn declare_planner(&mut self, planner: &str) -> Result<()> {
-        self.publisher(trajectory_key(planner))?;
-        self.publisher(state_key(planner))?;
+        self.publisher(trajectory_key(planner), CongestionControl::Block)?;
+        self.publisher(state_key(planner), self.state_congestion())?;
         Ok(())
     }
 
@@ -297,12 +298,19 @@ impl Publisher {
 
     pub fn put_trajectory(&mut self, planner: &str, doc: &Value) -> Result<()> {
         let key = trajectory_key(planner);
-        self.publisher(key.clone())?.put(doc.to_string()).wait().map_err(|e| anyhow!("zenoh put {key}: {e}"))
+        self.publisher(key.clone(), CongestionControl::Block)?
+            .put(doc.to_string())
+            .wait()
+            .map_err(|e| anyhow!("zenoh put {key}: {e}"))
     }
 
     pub fn put_state(&mut self, planner: &str, doc: &Value) -> Result<()> {
         let key = state_key(planner);
-        self.publisher(key.clone())?.put(doc.to_string()).wait().map_err(|e| anyhow!("zenoh put {key}: {e}"))
+        let congestion = self.state_congestion();
+        self.publisher(key.clone(), congestion)?
+            .put(doc.to_string())
+            .wait()
+            .map_err(|e| anyhow!("zenoh put {key}: {e}"))
     }
 }
 
