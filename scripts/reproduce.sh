@@ -71,9 +71,10 @@ suffix=""
 # the truck 25 cm (none) / 15 cm (wall). Test sets keep the default expert settings.
 vp_train=$data/$scenario-vpsto-c15$suffix
 vp_test=$data/$scenario-vpsto-test$n_test
-oc_train=$data/$scenario-ilqr-c$([ "$scenario" = none ] && echo 25 || echo 15)$suffix
+oc_cm=$([ "$scenario" = none ] && echo 25 || echo 15)
+oc_clear=0.$oc_cm
+oc_train=$data/$scenario-ilqr-c$oc_cm$suffix
 oc_test=$data/$scenario-ilqr-test$n_test
-oc_clear=$([ "$scenario" = none ] && echo 0.25 || echo 0.15)
 if [ "$scenario" = trees ]; then
     vp_train=$data/trees-vpsto-train$suffix
     vp_test=$data/trees-vpsto-test$n_test
