@@ -59,7 +59,9 @@ fn cmaes_is_deterministic_for_a_seed() {
 use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::planners::goals::GoalSampler;
-use craneplan::planners::vpsto::{Rollouts, ViaPointSpace, VpstoSettings, mirror, optimize, plan};
+use craneplan::planners::vpsto::{
+    Rollouts, ViaPointSpace, VpstoSettings, mirror, optimize, optimize_batch, plan,
+};
 use craneplan::scene::Scene;
 
 #[test]
@@ -108,6 +110,8 @@ fn population_durations_match_the_full_basis() {
         // candidate's own spline.
         let sp = space.spline(x);
         for (k, (&s, p)) in space.basis.phases.iter().zip(ro.phases(c)).enumerate() {
+            let p: Vec<f64> = p.collect();
+            assert_eq!(p.len(), space.dof);
             let (q, _, _) = sp.eval(s);
             for j in 0..space.dof {
                 assert!(
@@ -122,6 +126,23 @@ fn population_durations_match_the_full_basis() {
         assert_eq!(ro.violations(c, t, &space.v_max, &space.a_max), 0);
         assert!(ro.violations(c, 0.9 * t, &space.v_max, &space.a_max) > 0);
     }
+    // The mirror's cost over the whole population at once (box test vectorised over the
+    // candidates) is the per-candidate cost bit for bit, and some candidates do pass
+    // through the box.
+    let mut batch = vec![0.0; lambda];
+    mirror::cost_batch(&space, &ro, &mut batch);
+    let mut some_inside = false;
+    for (c, &b) in batch.iter().enumerate() {
+        let single = mirror::cost(&space, &ro, c);
+        assert_eq!(b.to_bits(), single.to_bits(), "candidate {c}");
+        let t = ro.duration(c, &space.v_max, &space.a_max);
+        let inside = ro.phases(c).filter(|p| p.clone().all(|q| q > 0.25 && q < 0.75)).count();
+        some_inside |= inside > 0;
+        let viol = ro.violations(c, t, &space.v_max, &space.a_max);
+        let expected = t + 1000.0 * inside as f64 / 100.0 + 1000.0 * viol as f64 / 500.0;
+        assert!((b - expected).abs() < 1e-9, "candidate {c}: {b} vs {expected}");
+    }
+    assert!(some_inside, "the test population should touch the box");
 }
 
 /// The reference-mirror problem (issue 3), one seed, fewer generations than the benchmark.
@@ -137,10 +158,11 @@ fn reference_mirror_reaches_reference_quality() {
         ..CmaesOptions::default()
     };
     let cost = |ro: &Rollouts, c: usize| mirror::cost(&space, ro, c);
-    let a = optimize(&space, &vec![0.0; space.dim()], opts.clone(), false, cost);
+    let batch = |ro: &Rollouts, out: &mut [f64]| mirror::cost_batch(&space, ro, out);
+    let a = optimize_batch(&space, &vec![0.0; space.dim()], opts.clone(), false, batch);
     assert!(a.cost < 1.78, "final T {}", a.cost);
     let b = optimize(&space, &vec![0.0; space.dim()], opts, true, cost);
-    assert_eq!(a.x, b.x, "parallel evaluation must not change the result");
+    assert_eq!(a.x, b.x, "parallel, per-candidate evaluation must not change the result");
 }
 
 #[test]

@@ -133,8 +133,9 @@ struct Scratch {
 /// Left-looking by columns: column `j` starts as `c`'s and has every finished column `k < j`
 /// subtracted, scaled by `L[j][k]`, in ascending `k` — for each entry the same products in
 /// the same order as the textbook row-by-row loop `s -= L[i][k] L[j][k]`, so the factor is
-/// bit-identical to it, but the inner loop runs down a contiguous column and vectorises
-/// (dispatched by `pulp` to the CPU's widest level; no fused multiply-adds).
+/// bit-identical to it, but blocks of rows are accumulated in registers down contiguous
+/// columns and vectorise (dispatched by `pulp` to the CPU's widest level; no fused
+/// multiply-adds).
 fn cholesky(n: usize, c: &[f64], l: &mut [f64]) -> bool {
     struct Op<'a> {
         n: usize,
@@ -145,18 +146,34 @@ fn cholesky(n: usize, c: &[f64], l: &mut [f64]) -> bool {
         type Output = bool;
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, _: S) -> bool {
+            // Rows of column j in blocks of B whose partial sums stay in registers while
+            // the finished columns k < j are run through in ascending k.
+            const B: usize = 8;
             let Op { n, c, l } = self;
             for j in 0..n {
                 let (done, rest) = l.split_at_mut(j * n);
                 let col = &mut rest[..n];
                 col[..j].iter_mut().for_each(|v| *v = 0.0);
-                col[j..].copy_from_slice(&c[j * n + j..(j + 1) * n]);
-                for k in 0..j {
-                    let lk = &done[k * n..(k + 1) * n];
-                    let ljk = lk[j];
-                    for (v, &lik) in col[j..].iter_mut().zip(&lk[j..]) {
-                        *v -= lik * ljk;
+                let mut i0 = j;
+                while i0 + B <= n {
+                    let mut acc: [f64; B] = c[j * n + i0..j * n + i0 + B].try_into().expect("block");
+                    for k in 0..j {
+                        let lk = &done[k * n..(k + 1) * n];
+                        let ljk = lk[j];
+                        let li: &[f64; B] = lk[i0..i0 + B].try_into().expect("block");
+                        for m in 0..B {
+                            acc[m] -= li[m] * ljk;
+                        }
                     }
+                    col[i0..i0 + B].copy_from_slice(&acc);
+                    i0 += B;
+                }
+                for i in i0..n {
+                    let mut v = c[j * n + i];
+                    for k in 0..j {
+                        v -= done[k * n + i] * done[k * n + j];
+                    }
+                    col[i] = v;
                 }
                 let d = col[j];
                 if d <= 0.0 || !d.is_finite() {

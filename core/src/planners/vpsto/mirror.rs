@@ -11,20 +11,32 @@ pub fn space() -> ViaPointSpace {
     ViaPointSpace::new(&[0.0; 5], &[1.0; 5], &[1.0, 1.0, 1.0, 0.8, 0.8], &[4.0, 4.0, 4.0, 6.0, 6.0], 10, 100)
 }
 
+/// The box: centre 0.5 and half-extent 0.25 in every joint.
+const CENTER: [f64; 5] = [0.5; 5];
+const HALF: [f64; 5] = [0.25; 5];
+
 /// The reference's cost of candidate `c`: `T + 1000·(points inside the box)/K +
 /// 1000·(limit violations)/(D·K)`.
-#[inline]
 pub fn cost(space: &ViaPointSpace, ro: &Rollouts, c: usize) -> f64 {
+    let in_box = |p: &mut dyn Iterator<Item = f64>| {
+        p.zip(CENTER.iter().zip(&HALF)).all(|(q, (c, h))| (q - c).abs() < *h)
+    };
+    let inside = ro.phases(c).filter(|p| in_box(&mut p.clone())).count();
+    combine(space, ro, c, inside as f64)
+}
+
+/// [`cost`] of every candidate of `ro` into `out`: the box test runs over all candidates
+/// at once ([`Rollouts::count_inside_box`]); the same values as [`cost`], bit for bit.
+pub fn cost_batch(space: &ViaPointSpace, ro: &Rollouts, out: &mut [f64]) {
+    ro.count_inside_box(&CENTER, &HALF, out);
+    for (c, v) in out.iter_mut().enumerate() {
+        *v = combine(space, ro, c, *v);
+    }
+}
+
+#[inline]
+fn combine(space: &ViaPointSpace, ro: &Rollouts, c: usize, inside: f64) -> f64 {
     let (t, viol) = ro.duration_and_violations(c, &space.v_max, &space.a_max);
     let k_pts = ro.n_phases();
-    // Branch-free over the five joints (`&`, not `&&`: which joint leaves the box first is
-    // unpredictable), unrolled by the fixed size.
-    let inside: usize = ro
-        .phases(c)
-        .map(|p| {
-            let q: &[f64; 5] = p.try_into().expect("five joints");
-            usize::from(q.iter().fold(true, |a, q| a & ((q - 0.5).abs() < 0.25)))
-        })
-        .sum();
-    t + 1000.0 * inside as f64 / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
+    t + 1000.0 * inside / k_pts as f64 + 1000.0 * viol as f64 / (5 * k_pts) as f64
 }

@@ -202,15 +202,18 @@ struct Extremes {
     acc: Vec<f64>,
 }
 
-/// A population rolled out (columns `c = k·D + j`: candidate k, joint j): positions at the
-/// K phases (phase-major: one phase's values of all columns are contiguous, so one
-/// candidate's D joints at a phase are too) and positions, phase velocities and phase
+/// A population rolled out (columns joint-major, `c = j·λ + k`: joint j of candidate k):
+/// positions at the K phases (phase-major: one phase's values of all columns are
+/// contiguous, and within them one joint's values of all candidates, so that a test over
+/// the candidates runs down contiguous memory) and positions, phase velocities and phase
 /// accelerations at the N knots (D·λ × N, so that one knot's values of all columns are
 /// contiguous), with each column's largest |q'| and |q''| over the K phases, from which
 /// [`Rollouts::duration`] follows.
 #[derive(Clone, Debug)]
 pub struct Rollouts {
     pub dof: usize,
+    /// Number of candidates λ.
+    cands: usize,
     /// Number of columns (D·λ).
     cols: usize,
     /// Positions at the K phases, `pos[k·cols + c]`.
@@ -230,8 +233,19 @@ pub struct Rollouts {
 impl Rollouts {
     /// Largest |q'| and |q''| over the K phases of candidate `cand`, joint `j`.
     fn extremes(&self, cand: usize, j: usize) -> (f64, f64) {
-        let c = cand * self.dof + j;
+        let c = self.column(cand, j);
         (self.extremes.vel[c], self.extremes.acc[c])
+    }
+
+    /// The column of candidate `cand`, joint `j`.
+    #[inline]
+    fn column(&self, cand: usize, j: usize) -> usize {
+        j * self.cands + cand
+    }
+
+    /// Number of candidates λ.
+    pub fn n_candidates(&self) -> usize {
+        self.cands
     }
 
     /// Number of evaluation phases K.
@@ -287,7 +301,7 @@ impl Rollouts {
         for j in 0..self.dof {
             let (vl, al) = (v_max[j] * t * tol, a_max[j] * t * t * tol);
             if vm[j] > vl || am[j] > al {
-                let c = cand * self.dof + j;
+                let c = self.column(cand, j);
                 let (v, a) = (
                     self.knot_vel.row(c).iter().copied().collect(),
                     self.knot_acc.row(c).iter().copied().collect(),
@@ -302,23 +316,87 @@ impl Rollouts {
         n
     }
 
-    /// The D joint positions of candidate `cand` at phase index `k`.
+    /// The D joint positions of candidate `cand` at phase index `k`, joint by joint.
     #[inline]
-    pub fn phase(&self, cand: usize, k: usize) -> &[f64] {
-        let at = k * self.cols + cand * self.dof;
-        &self.pos[at..at + self.dof]
+    pub fn phase(&self, cand: usize, k: usize) -> impl ExactSizeIterator<Item = f64> + Clone + '_ {
+        let row = &self.pos[k * self.cols..(k + 1) * self.cols];
+        row[cand.min(row.len())..].iter().step_by(self.cands.max(1)).take(self.dof).copied()
     }
 
     /// The D joint positions of candidate `cand` at each of the K phases, in order.
     #[inline]
-    pub fn phases(&self, cand: usize) -> impl Iterator<Item = &[f64]> + '_ {
-        let at = cand * self.dof;
-        self.pos.chunks_exact(self.cols.max(1)).map(move |p| &p[at..at + self.dof])
+    pub fn phases(
+        &self,
+        cand: usize,
+    ) -> impl Iterator<Item = impl ExactSizeIterator<Item = f64> + Clone + '_> + '_ {
+        (0..self.n_phases()).map(move |k| self.phase(cand, k))
     }
 
     /// Position of candidate `cand`, joint `j`, at phase index `k`.
     pub fn position(&self, cand: usize, k: usize, j: usize) -> f64 {
-        self.pos[k * self.cols + cand * self.dof + j]
+        self.pos[k * self.cols + self.column(cand, j)]
+    }
+
+    /// For every candidate, the number of evaluation phases at which all its joints lie
+    /// strictly inside the box `|q_j − center_j| < half_j`, into `counts` (one per
+    /// candidate; exact small integers). One pass down each phase's joint rows, vectorised
+    /// over the candidates (dispatched by `pulp` like [`SegmentSamples::evaluate`]).
+    pub fn count_inside_box(&self, center: &[f64], half: &[f64], counts: &mut [f64]) {
+        struct Op<'a> {
+            ro: &'a Rollouts,
+            center: &'a [f64],
+            half: &'a [f64],
+            counts: &'a mut [f64],
+        }
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                // Blocks of B candidates whose counts stay in registers over all phases
+                // and joints; the last `n % B` candidates one by one.
+                const B: usize = 8;
+                let Op { ro, center, half, counts } = self;
+                let (n, cols) = (ro.cands, ro.cols);
+                let blocks = n / B * B;
+                let inside = |q: f64, c: f64, h: f64| if (q - c).abs() < h { 1.0 } else { 0.0 };
+                for c0 in (0..blocks).step_by(B) {
+                    let mut count = [0.0; B];
+                    for row in ro.pos.chunks_exact(cols) {
+                        let mut all = [1.0; B];
+                        for (j, (&c, &h)) in center.iter().zip(half).enumerate() {
+                            let q: &[f64; B] = row[j * n + c0..j * n + c0 + B].try_into().expect("block");
+                            for m in 0..B {
+                                all[m] *= inside(q[m], c, h);
+                            }
+                        }
+                        for m in 0..B {
+                            count[m] += all[m];
+                        }
+                    }
+                    counts[c0..c0 + B].copy_from_slice(&count);
+                }
+                for (cand, out) in counts.iter_mut().enumerate().skip(blocks) {
+                    *out = ro
+                        .pos
+                        .chunks_exact(cols)
+                        .map(|row| {
+                            center
+                                .iter()
+                                .zip(half)
+                                .enumerate()
+                                .map(|(j, (&c, &h))| inside(row[j * n + cand], c, h))
+                                .product::<f64>()
+                        })
+                        .sum();
+                }
+            }
+        }
+        assert_eq!(counts.len(), self.cands, "one count per candidate");
+        assert!(center.len() == self.dof && half.len() == self.dof, "one box extent per joint");
+        if self.cols == 0 {
+            return;
+        }
+        pulp::Arch::new().dispatch(Op { ro: self, center, half, counts });
     }
 }
 
@@ -430,6 +508,7 @@ impl ViaPointSpace {
     pub fn rollout(&self, pop: &[f64]) -> Rollouts {
         let mut ro = Rollouts {
             dof: self.dof,
+            cands: 0,
             cols: 0,
             pos: Vec::new(),
             knot_pos: DMatrix::zeros(0, 0),
@@ -450,7 +529,9 @@ impl ViaPointSpace {
     pub fn rollout_into(&self, pop: &[f64], ro: &mut Rollouts) {
         let nv = self.n_knots - 2;
         let cols = pop.len() / nv;
+        let cands = cols / self.dof;
         ro.dof = self.dof;
+        ro.cands = cands;
         ro.cols = cols;
         // Xᵀ as a contiguous copy: a strided view would do without the copy, but nalgebra
         // 0.34.2's small-matrix gemm path reads past the end of strided columns (see
@@ -458,9 +539,13 @@ impl ViaPointSpace {
         if ro.xt.shape() != (cols, nv) {
             ro.xt = DMatrix::zeros(cols, nv);
         }
+        // Row `c·D + j` of `pop` viewed as (D·λ) × (N−2) is joint j of candidate c; its
+        // column is `j·λ + c`.
         for (l, out) in ro.xt.as_mut_slice().chunks_exact_mut(cols.max(1)).enumerate() {
-            for (c, o) in out.iter_mut().enumerate() {
-                *o = pop[c * nv + l];
+            for (j, out) in out.chunks_exact_mut(cands.max(1)).enumerate() {
+                for (c, o) in out.iter_mut().enumerate() {
+                    *o = pop[(c * self.dof + j) * nv + l];
+                }
             }
         }
         let xt = &ro.xt;
@@ -472,8 +557,8 @@ impl ViaPointSpace {
             // The constant part first, then the product added onto it.
             let rows = self.c[q].as_slice().chunks_exact(self.dof);
             for (out, row) in m.as_mut_slice().chunks_exact_mut(cols.max(1)).zip(rows) {
-                for o in out.chunks_exact_mut(self.dof) {
-                    o.copy_from_slice(row);
+                for (o, &v) in out.chunks_exact_mut(cands.max(1)).zip(row) {
+                    o.fill(v);
                 }
             }
             m.gemm(1.0, xt, &self.w[q], 1.0);
@@ -514,13 +599,36 @@ pub fn optimize<F>(
 where
     F: Fn(&Rollouts, usize) -> f64 + Sync,
 {
+    optimize_batch(space, x0, options, parallel, |ro: &Rollouts, out: &mut [f64]| {
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = cost(ro, i);
+        }
+    })
+}
+
+/// [`optimize`] with a cost that values all candidates of a rollout at once,
+/// `cost(rollouts, out)` with one value per candidate (`out.len()` =
+/// [`Rollouts::n_candidates`]), so that it can run over all candidates together (as the
+/// reference mirror's box test does).
+pub fn optimize_batch<F>(
+    space: &ViaPointSpace,
+    x0: &[f64],
+    options: CmaesOptions,
+    parallel: bool,
+    cost: F,
+) -> OptimizeResult
+where
+    F: Fn(&Rollouts, &mut [f64]) + Sync,
+{
     let es = Cmaes::new(x0, options);
     let mut ro = space.rollout(&[]);
     let r = es.minimize(|pop, out| eval_population(space, pop, out, parallel, &mut ro, &cost));
     // The final mean is usually closer to the optimum than the best sample (pycma's
     // `xfavorite`): one more evaluation, and the better of the two is returned.
     space.rollout_into(&r.mean, &mut ro);
-    let mean_cost = cost(&ro, 0);
+    let mut mean_cost = [0.0];
+    cost(&ro, &mut mean_cost);
+    let mean_cost = mean_cost[0];
     let (x, f) = if mean_cost < r.f_best { (r.mean, mean_cost) } else { (r.x_best, r.f_best) };
     OptimizeResult { x, cost: f, iterations: r.iterations, evaluations: r.evaluations, stop: r.stop }
 }
@@ -529,7 +637,7 @@ where
 /// is rolled out and then costed, in one chunk on the sequential path (λ = 50, five joints:
 /// ~200 KB of positions, in L2); `ro` is that path's buffer. With `parallel` rayon workers
 /// take chunks of two candidates with buffers of their own.
-fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
+fn eval_population<F: Fn(&Rollouts, &mut [f64]) + Sync>(
     space: &ViaPointSpace,
     pop: &[f64],
     out: &mut [f64],
@@ -540,9 +648,7 @@ fn eval_population<F: Fn(&Rollouts, usize) -> f64 + Sync>(
     let dim = space.dim();
     let chunk = |ro: &mut Rollouts, first: usize, out: &mut [f64]| {
         space.rollout_into(&pop[first * dim..(first + out.len()) * dim], ro);
-        for (i, v) in out.iter_mut().enumerate() {
-            *v = cost(ro, i);
-        }
+        cost(ro, out);
     };
     #[cfg(feature = "parallel")]
     if parallel {
@@ -664,7 +770,7 @@ fn crane_cost(
     let k_pts = ro.n_phases();
     let mut penalty = 0.0;
     for p in ro.phases(cand) {
-        let qa = ActuatedVector::from_column_slice(p);
+        let qa = ActuatedVector::from_iterator(p);
         let q = hanging.configuration(&qa);
         let (lo, hi) = limits.position_bounds(&q);
         for &i in &ACTUATED {
@@ -905,11 +1011,12 @@ fn search(
     // Scratch (checker + Data) pooled across the rayon workers: each task takes one (or
     // clones the template once) and returns it.
     let scratch = std::sync::Mutex::new(Vec::<(CollisionChecker, Data)>::new());
-    let cost = |ro: &Rollouts, cand: usize| {
+    let cost = |ro: &Rollouts, out: &mut [f64]| {
         let mut s = scratch.lock().unwrap().pop().unwrap_or_else(|| (checker.clone(), Data::new(model)));
-        let c = crane_cost(model, settings, hanging, ro, cand, &mut s.0, &mut s.1);
+        for (cand, v) in out.iter_mut().enumerate() {
+            *v = crane_cost(model, settings, hanging, ro, cand, &mut s.0, &mut s.1);
+        }
         scratch.lock().unwrap().push(s);
-        c
     };
     let mut es = Cmaes::new(x0, options);
     let mut ro = space.rollout(&[]);
