@@ -8,7 +8,7 @@
 //! With `crane` as an argument it also plans crane motions for sampled goals per scenario.
 
 use craneplan::planners::vpsto::cmaes::CmaesOptions;
-use craneplan::planners::vpsto::{Rollouts, mirror, optimize_batch};
+use craneplan::planners::vpsto::{Rollouts, mirror, optimize};
 use std::time::Instant;
 
 /// Returns (final T, cost, CPU seconds, generations, stop key).
@@ -26,7 +26,7 @@ fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, us
     };
     let t0 = cpu_time();
     let cost = |ro: &Rollouts, out: &mut [f64]| mirror::cost_batch(&space, ro, out);
-    let r = optimize_batch(&space, &vec![0.0; space.dim()], opts, false, cost);
+    let r = optimize(&space, &vec![0.0; space.dim()], opts, false, cost);
     let cpu = cpu_time() - t0;
     let ro = space.rollout(&r.x);
     let t = ro.duration(0, &space.v_max, &space.a_max);

@@ -60,7 +60,7 @@ use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::planners::goals::GoalSampler;
 use craneplan::planners::vpsto::{
-    Rollouts, ViaPointSpace, VpstoSettings, mirror, optimize, optimize_batch, plan,
+    Rollouts, ViaPointSpace, VpstoSettings, mirror, optimize, per_candidate, plan,
 };
 use craneplan::scene::Scene;
 
@@ -159,9 +159,9 @@ fn reference_mirror_reaches_reference_quality() {
     };
     let cost = |ro: &Rollouts, c: usize| mirror::cost(&space, ro, c);
     let batch = |ro: &Rollouts, out: &mut [f64]| mirror::cost_batch(&space, ro, out);
-    let a = optimize_batch(&space, &vec![0.0; space.dim()], opts.clone(), false, batch);
+    let a = optimize(&space, &vec![0.0; space.dim()], opts.clone(), false, batch);
     assert!(a.cost < 1.78, "final T {}", a.cost);
-    let b = optimize(&space, &vec![0.0; space.dim()], opts, true, cost);
+    let b = optimize(&space, &vec![0.0; space.dim()], opts, true, per_candidate(cost));
     assert_eq!(a.x, b.x, "parallel, per-candidate evaluation must not change the result");
 }
 

@@ -586,31 +586,27 @@ pub struct OptimizeResult {
     pub stop: StopReason,
 }
 
-/// Minimise `cost(rollouts, candidate) -> f64` over `space` from whitened `x0` with
-/// CMA-ES. With `parallel` (and the `parallel` feature) the candidates of a generation are
-/// costed on the rayon pool; `cost` then runs concurrently and must be `Sync`.
-pub fn optimize<F>(
-    space: &ViaPointSpace,
-    x0: &[f64],
-    options: CmaesOptions,
-    parallel: bool,
-    cost: F,
-) -> OptimizeResult
+/// A per-candidate cost `cost(rollouts, candidate) -> f64` as the batch cost
+/// [`optimize`] takes.
+pub fn per_candidate<F>(cost: F) -> impl Fn(&Rollouts, &mut [f64]) + Sync
 where
     F: Fn(&Rollouts, usize) -> f64 + Sync,
 {
-    optimize_batch(space, x0, options, parallel, |ro: &Rollouts, out: &mut [f64]| {
+    move |ro: &Rollouts, out: &mut [f64]| {
         for (i, v) in out.iter_mut().enumerate() {
             *v = cost(ro, i);
         }
-    })
+    }
 }
 
-/// [`optimize`] with a cost that values all candidates of a rollout at once,
-/// `cost(rollouts, out)` with one value per candidate (`out.len()` =
-/// [`Rollouts::n_candidates`]), so that it can run over all candidates together (as the
-/// reference mirror's box test does).
-pub fn optimize_batch<F>(
+/// Minimise a cost over `space` from whitened `x0` with CMA-ES. The cost values all
+/// candidates of a rollout at once, `cost(rollouts, out)` with one value per candidate
+/// (`out.len()` = [`Rollouts::n_candidates`]), so that it can run over all candidates
+/// together (as the reference mirror's box test does); [`per_candidate`] adapts a cost of
+/// one candidate. With `parallel` (and the `parallel` feature) the candidates of a
+/// generation are costed in chunks on the rayon pool; `cost` then runs concurrently and
+/// must be `Sync`.
+pub fn optimize<F>(
     space: &ViaPointSpace,
     x0: &[f64],
     options: CmaesOptions,
