@@ -61,7 +61,11 @@ fn shard_files(dir: &Path) -> Vec<PathBuf> {
 #[test]
 fn survives_sigkill_and_resumes_to_identical_data() {
     let clean = temp_dir("clean");
+    let t0 = Instant::now();
     run_to_end(&clean);
+    // Kill moments scale with the uninterrupted run's length (which depends on the build
+    // profile and the machine's load): between 5 % and 80 % of it, from process start.
+    let whole = t0.elapsed().as_secs_f64();
 
     let killed = temp_dir("killed");
     let mut rng = ChaCha8Rng::seed_from_u64(17);
@@ -70,7 +74,7 @@ fn survives_sigkill_and_resumes_to_identical_data() {
     // Kill at random moments until a run gets through (or 6 kills), then finish.
     while kills < 6 {
         let mut child = bin().args(args(&killed)).spawn().expect("spawn");
-        let wait = Duration::from_millis(rng.random_range(100..1500));
+        let wait = Duration::from_secs_f64(whole * rng.random_range(0.05..0.8));
         std::thread::sleep(wait);
         if child.try_wait().unwrap().is_some() {
             break;
