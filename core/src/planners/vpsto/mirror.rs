@@ -18,10 +18,10 @@ const HALF: [f64; 5] = [0.25; 5];
 /// The reference's cost of candidate `c`: `T + 1000·(points inside the box)/K +
 /// 1000·(limit violations)/(D·K)`.
 pub fn cost(space: &ViaPointSpace, ro: &Rollouts, c: usize) -> f64 {
-    let in_box = |p: &mut dyn Iterator<Item = f64>| {
-        p.zip(CENTER.iter().zip(&HALF)).all(|(q, (c, h))| (q - c).abs() < *h)
-    };
-    let inside = ro.phases(c).filter(|p| in_box(&mut p.clone())).count();
+    let inside = ro
+        .phases(c)
+        .filter(|p| p.clone().zip(CENTER.iter().zip(&HALF)).all(|(q, (c, h))| (q - c).abs() < *h))
+        .count();
     combine(space, ro, c, inside as f64)
 }
 
