@@ -4,37 +4,27 @@
 `craneplan train` holds out 10 % of the *rows* for validation, so a trajectory (and for
 trees a layout) can have rows on both sides; this script measures what that hides, by
 the same loss (MSE of the standardised targets) on shards the net never saw. It reads the
-safetensors files directly (numpy only; an independent re-implementation of the forward
-pass: standardise, Linear + ReLU per hidden layer, Linear).
+safetensors files with the standard `safetensors` package and numpy, and re-implements
+the forward pass independently (standardise, Linear + ReLU per hidden layer, Linear).
 
-    python3 scripts/heldout-mse.py MODEL NAME=GLOB [NAME=GLOB ...]
+    .venv/bin/python scripts/heldout-mse.py MODEL NAME=GLOB [NAME=GLOB ...]
 
 e.g. `… assets/models/control-none.safetensors "seen=data/none-ilqr-c25/shard-*.safetensors"
-"fresh=DIR/shard-00008.safetensors"` (docs/REPRODUCTION.md, "The validation split").
+"fresh=DIR/shard-00008.safetensors"` (docs/REPRODUCTION.md, "Session 7: the leak, measured").
 """
 import glob
-import json
-import struct
 import sys
 
 import numpy as np
+from safetensors import safe_open
+from safetensors.numpy import load_file
 
 
 def load(path):
-    """Tensors and metadata of a safetensors file."""
-    with open(path, "rb") as f:
-        b = f.read()
-    n = struct.unpack("<Q", b[:8])[0]
-    header = json.loads(b[8 : 8 + n])
-    base = 8 + n
-    tensors = {}
-    for name, v in header.items():
-        if name == "__metadata__":
-            continue
-        dtype = {"F32": np.float32, "F64": np.float64, "I64": np.int64}[v["dtype"]]
-        start, end = v["data_offsets"]
-        tensors[name] = np.frombuffer(b[base + start : base + end], dtype=dtype).reshape(v["shape"])
-    return tensors, header.get("__metadata__", {})
+    """Tensors and metadata of a safetensors file (the standard reader, tests/requirements.txt)."""
+    with safe_open(path, framework="numpy") as f:
+        meta = f.metadata() or {}
+    return load_file(path), meta
 
 
 def main():
