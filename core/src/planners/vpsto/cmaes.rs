@@ -15,8 +15,9 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
+use super::products::lower_times;
 use crate::planners::StopReason;
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVectorView};
+use nalgebra::{DMatrix, DMatrixViewMut, DVectorView};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -309,11 +310,9 @@ impl Cmaes {
         for v in 0..lambda * n {
             self.z[v] = self.normal();
         }
-        // Y = A Z as one matrix product (column per candidate, column-major storage equals
-        // the row-per-candidate layout).
-        let z = DMatrixView::from_slice(&self.z, n, lambda);
-        let mut x = DMatrixViewMut::from_slice(&mut self.x, n, lambda);
-        x.gemm(self.sigma, &self.a_mat, &z, 0.0);
+        // X − m = σ A Z, A lower triangular (column per candidate: column-major storage
+        // equals the row-per-candidate layout).
+        lower_times(n, self.a_mat.as_slice(), &self.z, self.sigma, &mut self.x);
         for xk in self.x.chunks_exact_mut(n) {
             for (x, &m) in xk.iter_mut().zip(&self.mean) {
                 *x += m;

@@ -16,6 +16,7 @@
 
 pub mod cmaes;
 pub mod mirror;
+mod products;
 
 use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
@@ -524,7 +525,7 @@ impl ViaPointSpace {
 
     /// [`Self::rollout`] into reused buffers (no allocation once they have the size): the
     /// optimiser calls this every generation. The knot quantities are three small products
-    /// `Xᵀ W` (D·λ × N each); the positions at the K phases follow from them segment by
+    /// `Xᵀ W` (D·λ × N each, [`products::add_product`]: `gemm`'s bits); the positions at the K phases follow from them segment by
     /// segment ([`SegmentSamples::evaluate`]).
     pub fn rollout_into(&self, pop: &[f64], ro: &mut Rollouts) {
         let nv = self.n_knots - 2;
@@ -561,7 +562,7 @@ impl ViaPointSpace {
                     o.fill(v);
                 }
             }
-            m.gemm(1.0, xt, &self.w[q], 1.0);
+            products::add_product(cols, nv, xt.as_slice(), self.w[q].as_slice(), m.as_mut_slice());
         }
         ro.pos.resize(self.segments.tau.len() * cols, 0.0);
         self.segments.evaluate(
