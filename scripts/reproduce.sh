@@ -16,7 +16,9 @@
 # Every step is resumable: `generate` continues a data set shard by shard, `sweep` skips
 # finished cells, and a trained net or a finished report is not redone. Re-running the
 # command after a kill picks up where it stopped. Environment: CRANEPLAN (the binary;
-# default: target/release/craneplan, built if missing), DATA (data root, default data).
+# default: target/release/craneplan, built if missing), DATA (data root, default data),
+# SPLIT (`train --split` of every training: default rows, the split the shipped nets and
+# the figures in docs/ were made with; auto holds out whole trajectories / tree layouts).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -51,6 +53,7 @@ run() {
     echo "+ craneplan $*"
     "$bin" "$@"
 }
+split=(--split "${SPLIT:-rows}")
 
 # Sizes: training trajectories per expert, test problems, goals per tree layout, epochs.
 epochs=() grid_small=""
@@ -105,10 +108,10 @@ if [ -n "$grid_small" ]; then vp_epochs=("${epochs[@]}") oc_epochs=("${epochs[@]
 vp_model=$out/models/via-point-$scenario.safetensors
 oc_model=$out/models/control-$scenario.safetensors
 if want train; then
-    [ -f "$vp_model" ] || run train --data "$vp_train" --policy via-point --layers "${vp_arch[0]}" --width "${vp_arch[1]}" \
+    [ -f "$vp_model" ] || run train "${split[@]}" --data "$vp_train" --policy via-point --layers "${vp_arch[0]}" --width "${vp_arch[1]}" \
         "${vp_epochs[@]}" --seed 1 --out "$vp_model"
     if [ "$scenario" != trees ]; then
-        [ -f "$oc_model" ] || run train --data "$oc_train" --policy control --layers 3 --width 128 "${oc_epochs[@]}" \
+        [ -f "$oc_model" ] || run train "${split[@]}" --data "$oc_train" --policy control --layers 3 --width 128 "${oc_epochs[@]}" \
             --seed 1 --out "$oc_model"
     fi
 fi
@@ -132,18 +135,18 @@ if want sweep; then
         esac
     fi
     table_vp=$(case "$scenario" in none) echo t44 ;; wall) echo t46 ;; trees) echo t48 ;; esac)
-    run sweep --data "$vp_train" --test "$vp_test" "${vp_grid[@]}" "${epochs[@]}" --out "$out/$table_vp"
+    run sweep "${split[@]}" --data "$vp_train" --test "$vp_test" "${vp_grid[@]}" "${epochs[@]}" --out "$out/$table_vp"
     if [ "$scenario" != trees ]; then
         table_oc=$([ "$scenario" = none ] && echo t45 || echo t47)
-        run sweep --data "$oc_train" --test "$oc_test" "${oc_grid[@]}" "${epochs[@]}" --out "$out/$table_oc"
+        run sweep "${split[@]}" --data "$oc_train" --test "$oc_test" "${oc_grid[@]}" "${epochs[@]}" --out "$out/$table_oc"
     fi
 fi
 
 # Optimiser comparison (Fig. 4.4) and amount of training data (Fig. 4.9): scenario none.
 if want studies && [ "$scenario" = none ]; then
-    run sweep --data "$vp_train" --layers 1 --widths 128 --optimizers adam,sgd "${epochs[@]}" --out "$out/opt"
+    run sweep "${split[@]}" --data "$vp_train" --layers 1 --widths 128 --optimizers adam,sgd "${epochs[@]}" --out "$out/opt"
     fractions=$(python3 -c "n=$n_vp; print(','.join(str(max(1, n * k // 8)) for k in (1, 2, 4, 8)))")
-    run sweep --data "$vp_train" --test "$vp_test" --layers 1 --widths 128 --train-trajectories "$fractions" "${epochs[@]}" --out "$out/data"
+    run sweep "${split[@]}" --data "$vp_train" --test "$vp_test" --layers 1 --widths 128 --train-trajectories "$fractions" "${epochs[@]}" --out "$out/data"
 fi
 
 # Robustness (§4.2.2): grapple mass × 2.5, centre of gravity moved 16 cm; the wall control

@@ -251,6 +251,75 @@ fn write_shard(path: &Path, inputs: &[f32], targets: &[f32], ni: usize, nt: usiz
     std::fs::write(path, safetensors::serialize([("inputs", x), ("targets", y)], None).unwrap()).unwrap();
 }
 
+/// [`write_shard`] with a `row_problem` tensor, as `craneplan generate` writes it.
+fn write_shard_with_problems(
+    path: &Path,
+    inputs: &[f32],
+    targets: &[f32],
+    ni: usize,
+    nt: usize,
+    problem: &[i64],
+) {
+    use safetensors::tensor::{Dtype, TensorView};
+    let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let (xb, yb) = (bytes(inputs), bytes(targets));
+    let pb: Vec<u8> = problem.iter().flat_map(|p| p.to_le_bytes()).collect();
+    let n = inputs.len() / ni;
+    let x = TensorView::new(Dtype::F32, vec![n, ni], &xb).unwrap();
+    let y = TensorView::new(Dtype::F32, vec![n, nt], &yb).unwrap();
+    let p = TensorView::new(Dtype::I64, vec![n], &pb).unwrap();
+    let tensors = [("inputs", x), ("targets", y), ("row_problem", p)];
+    std::fs::write(path, safetensors::serialize(tensors, None).unwrap()).unwrap();
+}
+
+/// Shards that name each row's problem are split by whole trajectories by default
+/// (`--split auto`); `--split rows` gives the old row split; the model records which.
+#[test]
+fn train_splits_by_trajectory_where_rows_name_their_problem() {
+    let dir = std::env::temp_dir().join(format!("craneplan-train-split-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let data = dir.join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    // 20 trajectories of 30 steps in two shards: 2 trajectories (60 rows) for validation.
+    let (x, y) = synthetic(600, 0);
+    let problem: Vec<i64> = (0..600).map(|r| r / 30).collect();
+    write_shard_with_problems(
+        &data.join("shard-00000.safetensors"),
+        &x[..900],
+        &y[..600],
+        3,
+        2,
+        &problem[..300],
+    );
+    write_shard_with_problems(
+        &data.join("shard-00001.safetensors"),
+        &x[900..],
+        &y[600..],
+        3,
+        2,
+        &problem[300..],
+    );
+    let d = data.to_str().unwrap();
+    let out = dir.join("net.safetensors");
+    let o = out.to_str().unwrap();
+    let base =
+        ["train", "--data", d, "--policy", "control", "--layers", "1", "--width", "8", "--epochs", "1"];
+    let v = json(&[&base[..], &["--out", o, "--json"]].concat());
+    assert_eq!(v["split"], "trajectories");
+    assert_eq!(v["val_samples"], 60);
+    assert_eq!(safetensors_metadata(&out)["split"], "trajectories");
+    let v = json(&[&base[..], &["--out", o, "--json", "--split", "rows"]].concat());
+    assert_eq!(v["split"], "rows");
+    assert_eq!(v["val_samples"], 60);
+    fails_with(&[&base[..], &["--out", o, "--split", "layouts"]].concat(), "trees data set");
+    // A shard without the problem index among them: no trajectory split, said so.
+    write_shard(&data.join("shard-00002.safetensors"), &x[..30], &y[..20], 3, 2);
+    fails_with(&[&base[..], &["--out", o, "--split", "trajectories"]].concat(), "row_problem");
+    let v = json(&[&base[..], &["--out", o, "--json"]].concat());
+    assert_eq!(v["split"], "rows", "auto falls back to rows");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `n` samples of y = [sin(x0) + x1·x2, x0 − x2] on a grid-like sequence.
 fn synthetic(n: usize, offset: usize) -> (Vec<f32>, Vec<f32>) {
     let (mut x, mut y) = (Vec::new(), Vec::new());
@@ -372,6 +441,7 @@ fn train_writes_model_loss_csv_and_plot_and_resumes() {
     std::fs::write(nan.join("a.safetensors"), b"not a shard").unwrap();
     fails(with(nan.to_str().unwrap(), &["--epochs", "2"]), "not a safetensors file");
     fails(with(d, &["--epochs", "2", "--optimizer", "lbfgs"]), "lbfgs");
+    fails(with(d, &["--epochs", "2", "--split", "trajectories"]), "row_problem");
     let missing_out = ["train", "--data", d, "--policy", "control", "--layers", "1", "--width", "8"];
     fails_with(
         &[&missing_out[..], &["--epochs", "1", "--out", "/nonexistent/m.safetensors"]].concat(),

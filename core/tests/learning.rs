@@ -4,8 +4,8 @@
 
 use craneplan::learning::train::{CandleNetwork, Silent};
 use craneplan::learning::{
-    Architecture, Checkpoint, DataError, EpochStats, Network, NetworkError, Optimizer, Samples, Standardizer,
-    TrainConfig, TrainError, TrainMonitor, TrainingInfo, tensor_file, train,
+    Architecture, Checkpoint, DataError, EpochStats, Network, NetworkError, Optimizer, Samples, Split,
+    Standardizer, TrainConfig, TrainError, TrainMonitor, TrainingInfo, split_rows, tensor_file, train,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,6 +34,7 @@ fn info() -> TrainingInfo {
         train_loss: 0.5,
         val_loss: 0.25,
         train_seconds: 1.5,
+        split: "trajectories".into(),
     }
 }
 
@@ -428,4 +429,98 @@ fn bad_training_requests_fail_clearly() {
     cfg.optimizer = Optimizer::Sgd;
     let e = train(data, &cfg, None, &mut Silent).unwrap_err();
     assert!(matches!(e, TrainError::Diverged { .. }), "{e}");
+}
+
+/// A split by groups (trajectories) holds out whole groups: no group on both sides, every
+/// row on exactly one, 10 % of the groups for validation; the row split of the same data
+/// does mix groups (the leak the group split removes).
+#[test]
+fn group_split_keeps_every_group_on_one_side() {
+    let (x, y) = analytic(600, 11);
+    // 40 trajectories of uneven length (5-25 rows), ids not contiguous.
+    let mut groups = Vec::new();
+    let mut g = 0u64;
+    while groups.len() < 600 {
+        let len = 5 + (g as usize * 7) % 21;
+        groups.extend(std::iter::repeat_n(1000 + 3 * g, len.min(600 - groups.len())));
+        g += 1;
+    }
+    let n_groups = g as usize;
+    let data = Samples::new(&x, &y, 2, 2).unwrap().with_groups(&groups).unwrap();
+    let mut cfg = small_config(1);
+    cfg.split = Split::Trajectories;
+    let (val, train_rows) = split_rows(data, &cfg).unwrap();
+    let mut seen = vec![0u8; 600];
+    for &r in val.iter().chain(&train_rows) {
+        seen[r] += 1;
+    }
+    assert!(seen.iter().all(|&c| c == 1), "every row on exactly one side");
+    let val_groups: std::collections::BTreeSet<u64> = val.iter().map(|&r| groups[r]).collect();
+    let train_groups: std::collections::BTreeSet<u64> = train_rows.iter().map(|&r| groups[r]).collect();
+    assert!(val_groups.is_disjoint(&train_groups), "a group on both sides");
+    assert_eq!(val_groups.len(), (n_groups as f64 * 0.1).round() as usize);
+    for g in &val_groups {
+        assert_eq!(
+            val.iter().filter(|&&r| groups[r] == *g).count(),
+            groups.iter().filter(|v| *v == g).count()
+        );
+    }
+    cfg.split = Split::Rows;
+    let (val_r, train_r) = split_rows(data, &cfg).unwrap();
+    let vg: std::collections::BTreeSet<u64> = val_r.iter().map(|&r| groups[r]).collect();
+    assert!(
+        vg.iter().any(|g| train_r.iter().any(|&r| groups[r] == *g)),
+        "the row split puts rows of one trajectory on both sides"
+    );
+    // Without group indices a group split is refused, with a reason.
+    cfg.split = Split::Layouts;
+    let plain = Samples::new(&x, &y, 2, 2).unwrap();
+    let e = split_rows(plain, &cfg).unwrap_err();
+    assert!(e.to_string().contains("layouts"), "{e}");
+    assert!(Samples::new(&x, &y, 2, 2).unwrap().with_groups(&groups[..10]).is_err());
+}
+
+/// One row per group (a via-point data set: one row per trajectory) gives the row split's
+/// rows in the same order, so the two trainings are the same bit for bit; the network
+/// records its split, and a checkpoint refuses to resume under another.
+#[test]
+fn group_split_with_one_row_per_group_is_the_row_split() {
+    let (x, y) = analytic(300, 12);
+    let groups: Vec<u64> = (0..300u64).map(|r| 5 * r + 2).collect();
+    let data = Samples::new(&x, &y, 2, 2).unwrap();
+    let grouped = data.with_groups(&groups).unwrap();
+    let rows_cfg = small_config(2);
+    let mut traj_cfg = small_config(2);
+    traj_cfg.split = Split::Trajectories;
+    assert_eq!(split_rows(data, &rows_cfg).unwrap(), split_rows(grouped, &traj_cfg).unwrap());
+    let a = train(data, &rows_cfg, None, &mut Silent).unwrap();
+    let mut k = Keeper { bytes: None, stop_after: None, epochs_seen: vec![], batches: 0 };
+    let b = train(grouped, &traj_cfg, None, &mut k).unwrap();
+    assert_eq!(a.network.mlp().dense(), b.network.mlp().dense(), "same weights");
+    assert_eq!(a.network.training.split, "rows");
+    assert_eq!(b.network.training.split, "trajectories");
+    let loaded = Network::from_bytes(&b.network.to_bytes()).unwrap();
+    assert_eq!(loaded.training.split, "trajectories", "the split survives the file");
+    let ckpt = Checkpoint::from_bytes(&k.bytes.unwrap()).unwrap();
+    let mut more = rows_cfg.clone();
+    more.epochs = 3;
+    let e = train(grouped, &more, Some(&ckpt), &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("split"), "{e}");
+}
+
+/// A network file from before the split was recorded reads as split by rows; an unknown
+/// split is named.
+#[test]
+fn network_files_without_a_split_read_as_rows() {
+    let good = random_network(arch(4, 2, 1, 8), 5).to_bytes();
+    let keep = |_: &str, t| Some(t);
+    let old = rewrite(&good, keep, |m| {
+        m.remove("split");
+    });
+    assert_eq!(Network::from_bytes(&old).unwrap().training.split, "rows");
+    let bad = rewrite(&good, keep, |m| {
+        m.insert("split".into(), "goals".into());
+    });
+    let e = load_error(&bad);
+    assert!(e.contains("split") && e.contains("goals"), "{e}");
 }

@@ -657,8 +657,8 @@ fn report_markdown(
     let _ = writeln!(w, "| | |\n|---|---|");
     let _ = writeln!(
         w,
-        "| model | `{source}` ({} epochs, {} train / {} validation samples, val loss {:.4e}) |",
-        t.epochs, t.train_samples, t.val_samples, t.val_loss
+        "| model | `{source}` ({} epochs, {} train / {} validation samples split by {}, val loss {:.4e}) |",
+        t.epochs, t.train_samples, t.val_samples, t.split, t.val_loss
     );
     let _ = writeln!(
         w,

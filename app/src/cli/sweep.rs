@@ -12,6 +12,7 @@ use super::output::write_atomic;
 use super::{Globals, print_json};
 use crate::plots::{boxplot, loss};
 use anyhow::{Context, Result, bail};
+use clap::ValueEnum as _;
 use craneplan::learning::dataset::{DatasetDir, Expert, ScenarioKind};
 use craneplan::learning::generate::read_safetensors_metadata;
 use serde_json::{Value, json};
@@ -55,6 +56,9 @@ pub struct SweepArgs {
     /// Evaluate on the first N test problems only.
     #[arg(long)]
     limit: Option<usize>,
+    /// What each training's validation set holds out (`craneplan train --split`).
+    #[arg(long, value_enum, default_value = "auto")]
+    split: super::train::SplitArg,
 }
 
 /// One cell of the sweep.
@@ -168,6 +172,8 @@ pub fn sweep_command(ctx: &Globals, args: &SweepArgs) -> Result<ExitCode> {
             if let Some(lr) = args.lr {
                 a.extend(["--lr".into(), lr.to_string()]);
             }
+            let split = args.split.to_possible_value().expect("not skipped").get_name().to_string();
+            a.extend(["--split".into(), split]);
             child(ctx, &a, &cells_dir.join(format!("{name}.train.log")))?;
         }
         let history = loss::read_csv(&cells_dir.join(format!("{name}.loss.csv")))?;
@@ -409,6 +415,18 @@ fn cell_box_plots(
     Ok(figs)
 }
 
+/// The validation splits the cells' trainings used (one, unless cells came from runs
+/// with different `--split`).
+fn splits(results: &[CellResult]) -> String {
+    let mut names: Vec<&str> = Vec::new();
+    for (_, _, _, info, ..) in results {
+        if !names.contains(&info.split.as_str()) {
+            names.push(&info.split);
+        }
+    }
+    names.join(" / ")
+}
+
 fn sweep_markdown(
     args: &SweepArgs,
     data: &str,
@@ -422,8 +440,9 @@ fn sweep_markdown(
     let _ = writeln!(w, "# Sweep: {policy} nets on {data}\n");
     let _ = writeln!(
         w,
-        "{epochs} epochs, seed {}, batch 100{}.\n",
+        "{epochs} epochs, seed {}, batch 100, validation split by {}{}.\n",
         args.seed,
+        splits(results),
         args.test.as_ref().map_or(String::new(), |t| format!(
             "; evaluated on `{}`{}",
             t.display(),

@@ -4,7 +4,9 @@
 use super::Globals;
 use super::output::write_atomic;
 use anyhow::{Context, Result, bail};
-use craneplan::learning::{Checkpoint, EpochStats, Optimizer, ShardSet, TrainConfig, TrainMonitor, train};
+use craneplan::learning::{
+    Checkpoint, EpochStats, Optimizer, ShardSet, Split, TrainConfig, TrainMonitor, train,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -30,6 +32,32 @@ impl Policy {
 pub enum OptimizerArg {
     Adam,
     Sgd,
+}
+
+/// `--split`: what the 10 % validation set holds out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    /// What a new problem is new in: tree layouts for trees data, else trajectories.
+    Auto,
+    /// Random rows: a control net's steps of one trajectory land on both sides (the
+    /// shipped nets' split; their validation loss is optimistic).
+    Rows,
+    /// Whole trajectories.
+    Trajectories,
+    /// Whole tree layouts (trees data).
+    Layouts,
+}
+
+impl SplitArg {
+    /// The split on these shards.
+    pub fn resolve(self, shards: &ShardSet) -> Split {
+        match self {
+            SplitArg::Auto => shards.natural_split(),
+            SplitArg::Rows => Split::Rows,
+            SplitArg::Trajectories => Split::Trajectories,
+            SplitArg::Layouts => Split::Layouts,
+        }
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -62,6 +90,10 @@ pub struct TrainArgs {
     lr: f64,
     #[arg(long, value_enum, default_value = "adam")]
     optimizer: OptimizerArg,
+    /// What the validation set holds out (10 % of it): whole trajectories or tree layouts,
+    /// so that its loss is that of problems the net never saw, or random rows.
+    #[arg(long, value_enum, default_value = "auto")]
+    split: SplitArg,
     /// Continue from the checkpoint next to --out if there is one (else start afresh).
     #[arg(long)]
     resume: bool,
@@ -114,7 +146,13 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
         bail!("--out {} is a folder, not a file", args.out.display());
     }
     let shards = ShardSet::read_dir(&args.data).context("--data")?;
+    let split = args.split.resolve(&shards);
+    let groups = shards.groups(split).map_err(|e| anyhow::anyhow!("--split {}: {e}", split.name()))?;
     let samples = shards.samples().context("--data")?;
+    let samples = match &groups {
+        Some(g) => samples.with_groups(g).context("--data")?,
+        None => samples,
+    };
     let checkpoint_path = sibling(&args.out, "ckpt.safetensors");
     let csv_path = sibling(&args.out, "loss.csv");
     let png_path = sibling(&args.out, "loss.png");
@@ -122,6 +160,7 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
     let mut config = TrainConfig::new(args.policy.name(), args.layers, args.width, args.epochs);
     config.seed = args.seed;
     config.learning_rate = args.lr;
+    config.split = split;
     config.optimizer = match args.optimizer {
         OptimizerArg::Adam => Optimizer::Adam,
         OptimizerArg::Sgd => Optimizer::Sgd,
@@ -174,19 +213,20 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
             "policy": net.policy, "inputs": arch.inputs, "outputs": arch.outputs,
             "layers": arch.layers, "width": arch.width, "epochs": t.epochs, "seed": t.seed,
             "optimizer": t.optimizer, "learning_rate": t.learning_rate,
-            "train_samples": t.train_samples, "val_samples": t.val_samples,
+            "train_samples": t.train_samples, "val_samples": t.val_samples, "split": t.split,
             "train_loss": t.train_loss, "val_loss": t.val_loss, "train_seconds": t.train_seconds,
             "shards": shards.files.len(), "resumed_after_epoch": resumed_after,
         }))
     } else {
         println!(
-            "trained {} net {arch} on {} samples from {} shard{} ({} train / {} validation), {} epochs in {:.1} s",
+            "trained {} net {arch} on {} samples from {} shard{} ({} train / {} validation, split by {}), {} epochs in {:.1} s",
             net.policy,
             samples.len(),
             shards.files.len(),
             if shards.files.len() == 1 { "" } else { "s" },
             t.train_samples,
             t.val_samples,
+            t.split,
             t.epochs,
             t.train_seconds
         );

@@ -28,6 +28,8 @@ pub mod train;
 pub use mlp::{Architecture, Workspace};
 pub use network::{Network, NetworkError, TrainingInfo};
 pub use normalize::Standardizer;
-pub use samples::{DataError, Samples, ShardSet};
+pub use samples::{DataError, Samples, ShardSet, Split};
 #[cfg(feature = "train")]
-pub use train::{Checkpoint, EpochStats, Optimizer, TrainConfig, TrainError, TrainMonitor, Trained, train};
+pub use train::{
+    Checkpoint, EpochStats, Optimizer, TrainConfig, TrainError, TrainMonitor, Trained, split_rows, train,
+};

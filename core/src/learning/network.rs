@@ -46,6 +46,9 @@ pub struct TrainingInfo {
     /// Wall-clock training time, s (summed over resumed runs). The only value that differs
     /// between two runs with the same seed.
     pub train_seconds: f64,
+    /// What the validation split held out: `rows`, `trajectories` or `layouts`
+    /// ([`Split`](super::samples::Split)). Files written before it existed read as `rows`.
+    pub split: String,
 }
 
 /// An MLP with its standardisation and description, ready for inference.
@@ -309,6 +312,7 @@ impl Network {
             ("train_loss", tr.train_loss.to_string()),
             ("val_loss", tr.val_loss.to_string()),
             ("train_seconds", tr.train_seconds.to_string()),
+            ("split", tr.split.clone()),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -377,6 +381,19 @@ impl Network {
             train_loss: file.meta_parse("train_loss", "a number")?,
             val_loss: file.meta_parse("val_loss", "a number")?,
             train_seconds: file.meta_parse("train_seconds", "a number")?,
+            split: match file.meta_str("split") {
+                Ok(s) => s
+                    .parse::<super::samples::Split>()
+                    .map_err(|_| NetworkError::BadMetadata {
+                        key: "split",
+                        value: s.to_string(),
+                        expected: "rows, trajectories or layouts",
+                    })?
+                    .name()
+                    .to_string(),
+                Err(NetworkError::MissingMetadata(_)) => "rows".to_string(),
+                Err(e) => return Err(e),
+            },
         };
         let policy = file.meta_str("policy")?.to_string();
 

@@ -6,6 +6,42 @@
 use super::tensor_file;
 use std::path::{Path, PathBuf};
 
+/// What the validation split of training holds out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Split {
+    /// A random share of the rows. A control net's data has one row per step, so steps of
+    /// one trajectory land on both sides and the validation loss is optimistic
+    /// (docs/REPRODUCTION.md measures by how much); the split of the shipped nets.
+    #[default]
+    Rows,
+    /// A random share of the trajectories, each with all its rows.
+    Trajectories,
+    /// A random share of the tree layouts, each with all its problems (trees data).
+    Layouts,
+}
+
+impl Split {
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Rows => "rows",
+            Split::Trajectories => "trajectories",
+            Split::Layouts => "layouts",
+        }
+    }
+}
+
+impl std::str::FromStr for Split {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "rows" => Ok(Split::Rows),
+            "trajectories" => Ok(Split::Trajectories),
+            "layouts" => Ok(Split::Layouts),
+            _ => Err(format!("unknown split '{s}' (rows, trajectories or layouts)")),
+        }
+    }
+}
+
 /// Borrowed training samples: row-major `inputs` `[n, n_inputs]` and `targets`
 /// `[n, n_targets]`, every value finite (checked by [`Samples::new`]).
 #[derive(Clone, Copy, Debug)]
@@ -14,6 +50,9 @@ pub struct Samples<'a> {
     targets: &'a [f32],
     n_inputs: usize,
     n_targets: usize,
+    /// Group of every row (its trajectory, or its tree layout), for a split that keeps
+    /// each group on one side ([`Split`]).
+    groups: Option<&'a [u64]>,
 }
 
 /// Why samples cannot be used for training.
@@ -66,7 +105,24 @@ impl<'a> Samples<'a> {
                 return Err(DataError::NonFinite { what, row: i / cols, col: i % cols, value: v[i] });
             }
         }
-        Ok(Samples { inputs, targets, n_inputs, n_targets })
+        Ok(Samples { inputs, targets, n_inputs, n_targets, groups: None })
+    }
+
+    /// The same samples with the group of every row (a trajectory or a tree layout index).
+    pub fn with_groups(self, groups: &'a [u64]) -> Result<Self, DataError> {
+        if groups.len() != self.len() {
+            return Err(DataError::BadShape(format!(
+                "{} group indices for {} samples: one per row is needed",
+                groups.len(),
+                self.len()
+            )));
+        }
+        Ok(Samples { groups: Some(groups), ..self })
+    }
+
+    /// The group of every row, if given ([`Samples::with_groups`]).
+    pub fn groups(&self) -> Option<&'a [u64]> {
+        self.groups
     }
 
     /// Number of samples.
@@ -120,6 +176,12 @@ pub struct ShardSet {
     pub n_targets: usize,
     /// The shard files read, in order.
     pub files: Vec<PathBuf>,
+    /// The problem (trajectory) index of every row: shards of `craneplan generate` carry
+    /// it as `row_problem`; empty if any shard does not.
+    pub row_problem: Vec<u64>,
+    /// Problems per tree layout, when the shards' data set draws several goals per layout
+    /// (the trees scenario; from the `spec` in every shard's metadata, which must agree).
+    pub per_layout: Option<usize>,
 }
 
 impl ShardSet {
@@ -150,11 +212,29 @@ impl ShardSet {
             n_inputs: 0,
             n_targets: 0,
             files: Vec::new(),
+            row_problem: Vec::new(),
+            per_layout: None,
         };
+        let mut all_have_problems = true;
         for path in files {
             let bytes = std::fs::read(&path).map_err(|cause| DataError::Io { path: path.clone(), cause })?;
-            let (x, y, ni, nt) =
+            let Shard { inputs: x, targets: y, n_inputs: ni, n_targets: nt, row_problem, per_layout } =
                 read_shard(&bytes).map_err(|reason| DataError::BadShard { path: path.clone(), reason })?;
+            if set.files.is_empty() {
+                set.per_layout = per_layout;
+            } else if set.per_layout != per_layout {
+                let reason = format!(
+                    "its data set has {} problems per tree layout, but {} has {}",
+                    per_layout.map_or("no".into(), |n| n.to_string()),
+                    set.files[0].display(),
+                    set.per_layout.map_or("none".into(), |n| n.to_string())
+                );
+                return Err(DataError::BadShard { path, reason });
+            }
+            match row_problem {
+                Some(p) if all_have_problems => set.row_problem.extend(p),
+                _ => all_have_problems = false,
+            }
             if let Some(first) = set.files.first() {
                 for (what, found, expected) in [("inputs", ni, set.n_inputs), ("targets", nt, set.n_targets)]
                 {
@@ -186,7 +266,46 @@ impl ShardSet {
             set.targets.extend_from_slice(&y);
             set.files.push(path);
         }
+        if !all_have_problems {
+            set.row_problem.clear();
+        }
         Ok(set)
+    }
+
+    /// The group of every row for `split`: its trajectory, or its tree layout
+    /// (`problem / per_layout`); `None` for [`Split::Rows`].
+    pub fn groups(&self, split: Split) -> Result<Option<Vec<u64>>, String> {
+        let problems = || {
+            if self.row_problem.is_empty() {
+                Err(format!(
+                    "a split by {} needs the problem index of every row (`row_problem`, written by \
+                     `craneplan generate`), which these shards do not all have",
+                    split.name()
+                ))
+            } else {
+                Ok(self.row_problem.iter())
+            }
+        };
+        match split {
+            Split::Rows => Ok(None),
+            Split::Trajectories => Ok(Some(problems()?.copied().collect())),
+            Split::Layouts => {
+                let per = self.per_layout.ok_or_else(|| {
+                    "a split by layouts needs a trees data set (several problems per tree layout)".to_string()
+                })?;
+                Ok(Some(problems()?.map(|p| p / per as u64).collect()))
+            }
+        }
+    }
+
+    /// The split that holds out what a new problem would be new in: layouts for a trees
+    /// data set, else trajectories where every row names its problem, else rows.
+    pub fn natural_split(&self) -> Split {
+        match (self.per_layout, self.row_problem.is_empty()) {
+            (_, true) => Split::Rows,
+            (Some(_), false) => Split::Layouts,
+            (None, false) => Split::Trajectories,
+        }
     }
 
     /// The samples, checked.
@@ -195,8 +314,19 @@ impl ShardSet {
     }
 }
 
-/// `inputs`, `targets` and their column counts from shard bytes.
-fn read_shard(bytes: &[u8]) -> Result<(Vec<f32>, Vec<f32>, usize, usize), String> {
+/// What [`ShardSet::read_dir`] takes from one shard.
+struct Shard {
+    inputs: Vec<f32>,
+    targets: Vec<f32>,
+    n_inputs: usize,
+    n_targets: usize,
+    row_problem: Option<Vec<u64>>,
+    per_layout: Option<usize>,
+}
+
+/// `inputs`, `targets`, their column counts, and (where present) `row_problem` and the
+/// data set's problems per tree layout, from shard bytes.
+fn read_shard(bytes: &[u8]) -> Result<Shard, String> {
     let st =
         safetensors::SafeTensors::deserialize(bytes).map_err(|e| format!("not a safetensors file: {e}"))?;
     let get = |name: &str| -> Result<(Vec<f32>, usize, usize), String> {
@@ -217,5 +347,39 @@ fn read_shard(bytes: &[u8]) -> Result<(Vec<f32>, Vec<f32>, usize, usize), String
     if ni == 0 || nt == 0 {
         return Err(format!("'inputs' has {ni} columns and 'targets' {nt}: both need at least one"));
     }
-    Ok((x, y, ni, nt))
+    let row_problem = match st.tensor("row_problem") {
+        Err(_) => None,
+        Ok(t) => {
+            if t.dtype() != safetensors::Dtype::I64 || t.shape() != [nx] {
+                return Err(format!(
+                    "tensor 'row_problem' has dtype {:?} and shape {:?}, expected I64 [{nx}]",
+                    t.dtype(),
+                    t.shape()
+                ));
+            }
+            let values: Vec<i64> = t
+                .data()
+                .chunks_exact(8)
+                .map(|b| i64::from_le_bytes(b.try_into().expect("8 bytes")))
+                .collect();
+            if let Some(v) = values.iter().find(|v| **v < 0) {
+                return Err(format!("'row_problem' holds {v}: problem indices are not negative"));
+            }
+            Some(values.into_iter().map(|v| v as u64).collect())
+        }
+    };
+    // The data set's spec, as `craneplan generate` records it in every shard.
+    let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
+    let per_layout = match super::dataset::unpack_metadata(meta.metadata().as_ref()) {
+        Err(_) => None,
+        Ok(m) => match m.get("spec") {
+            None => None,
+            Some(text) => {
+                let spec: super::dataset::DatasetSpec =
+                    serde_json::from_str(text).map_err(|e| format!("metadata 'spec': {e}"))?;
+                (spec.scenario == super::dataset::ScenarioKind::Trees).then_some(spec.per_layout)
+            }
+        },
+    };
+    Ok(Shard { inputs: x, targets: y, n_inputs: ni, n_targets: nt, row_problem, per_layout })
 }

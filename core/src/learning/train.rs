@@ -10,7 +10,7 @@
 use super::mlp::Architecture;
 use super::network::{Network, NetworkError, SafetensorsFile, TrainingInfo};
 use super::normalize::Standardizer;
-use super::samples::Samples;
+use super::samples::{Samples, Split};
 use super::tensor_file::{self, TensorEntry};
 use candle_core::{Device, Module, Tensor, Var};
 use rand::{Rng, SeedableRng, seq::SliceRandom};
@@ -63,12 +63,15 @@ pub struct TrainConfig {
     pub optimizer: Optimizer,
     pub learning_rate: f64,
     pub batch_size: usize,
-    /// Share of samples held out for validation.
+    /// Share of samples held out for validation (of the rows, or of the groups).
     pub validation_fraction: f64,
+    /// What the validation split holds out: rows, or whole groups of the samples
+    /// ([`Samples::with_groups`]: trajectories, tree layouts).
+    pub split: Split,
 }
 
 impl TrainConfig {
-    /// Adam, learning rate 1e-3, batch 100, 10 % validation, seed 0.
+    /// Adam, learning rate 1e-3, batch 100, 10 % validation (of the rows), seed 0.
     pub fn new(policy: impl Into<String>, layers: usize, width: usize, epochs: usize) -> Self {
         TrainConfig {
             policy: policy.into(),
@@ -80,6 +83,7 @@ impl TrainConfig {
             learning_rate: 1e-3,
             batch_size: 100,
             validation_fraction: 0.1,
+            split: Split::Rows,
         }
     }
 }
@@ -282,20 +286,12 @@ pub fn train(
         )));
     }
     let n = data.len();
-    let n_val = (n as f64 * config.validation_fraction).round() as usize;
-    if !(0.0..1.0).contains(&config.validation_fraction) || n_val == 0 || n_val >= n {
-        return Err(TrainError::BadConfig(format!(
-            "{n} samples cannot be split {:.0}/{:.0} into non-empty training and validation sets",
-            100.0 * (1.0 - config.validation_fraction),
-            100.0 * config.validation_fraction
-        )));
-    }
     let fingerprint = data.fingerprint();
 
     // Split, then standardise with statistics of the training rows only.
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut rng(config.seed, STREAM_SPLIT));
-    let (val_rows, train_rows) = order.split_at(n_val);
+    let (val_rows, train_rows) = split_rows(data, config)?;
+    let (val_rows, train_rows) = (val_rows.as_slice(), train_rows.as_slice());
+    let n_val = val_rows.len();
     let (ni, no) = (arch.inputs, arch.outputs);
     let input_norm = Standardizer::fit(data.inputs(), ni, train_rows);
     let output_norm = Standardizer::fit(data.targets(), no, train_rows);
@@ -461,6 +457,64 @@ pub fn train(
     Ok(Trained { network, history })
 }
 
+/// The validation rows and the training rows of `data` under `config`'s split.
+///
+/// Rows: a seeded shuffle of the rows, the first `round(fraction · n)` for validation.
+/// Groups: the same shuffle of the groups (numbered in order of first appearance), the
+/// first `round(fraction · groups)` for validation, each group's rows in row order. With
+/// one row per group the two give the same rows in the same order (a via-point data set:
+/// one row per trajectory).
+pub fn split_rows(data: Samples<'_>, config: &TrainConfig) -> Result<(Vec<usize>, Vec<usize>), TrainError> {
+    let n = data.len();
+    let frac = config.validation_fraction;
+    let too_few = |units: usize, what: &str| {
+        TrainError::BadConfig(format!(
+            "{units} {what} cannot be split {:.0}/{:.0} into non-empty training and validation sets",
+            100.0 * (1.0 - frac),
+            100.0 * frac
+        ))
+    };
+    let mut split_rng = rng(config.seed, STREAM_SPLIT);
+    let groups = match (config.split, data.groups()) {
+        (Split::Rows, _) => None,
+        (s, Some(g)) => Some((s, g)),
+        (s, None) => {
+            return Err(TrainError::BadConfig(format!(
+                "a split by {} needs the group of every sample (Samples::with_groups)",
+                s.name()
+            )));
+        }
+    };
+    let Some((split, groups)) = groups else {
+        let n_val = (n as f64 * frac).round() as usize;
+        if !(0.0..1.0).contains(&frac) || n_val == 0 || n_val >= n {
+            return Err(too_few(n, "samples"));
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut split_rng);
+        let train = order.split_off(n_val);
+        return Ok((order, train));
+    };
+    let mut index = std::collections::HashMap::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    for (r, g) in groups.iter().enumerate() {
+        let k = *index.entry(*g).or_insert_with(|| {
+            members.push(Vec::new());
+            members.len() - 1
+        });
+        members[k].push(r);
+    }
+    let n_groups = members.len();
+    let n_val = (n_groups as f64 * frac).round() as usize;
+    if !(0.0..1.0).contains(&frac) || n_val == 0 || n_val >= n_groups {
+        return Err(too_few(n_groups, split.name()));
+    }
+    let mut order: Vec<usize> = (0..n_groups).collect();
+    order.shuffle(&mut split_rng);
+    let rows = |gs: &[usize]| gs.iter().flat_map(|&g| members[g].iter().copied()).collect::<Vec<_>>();
+    Ok((rows(&order[..n_val]), rows(&order[n_val..])))
+}
+
 /// The metadata of a network trained with `config` so far.
 fn training_info(
     config: &TrainConfig,
@@ -482,6 +536,7 @@ fn training_info(
         train_loss,
         val_loss,
         train_seconds,
+        split: config.split.name().to_string(),
     }
 }
 
@@ -515,6 +570,9 @@ fn check_resumable(
     }
     if t.batch_size != config.batch_size {
         return mismatch("batch size", t.batch_size.to_string(), config.batch_size.to_string());
+    }
+    if t.split != config.split.name() {
+        return mismatch("validation split by", t.split.clone(), config.split.name().into());
     }
     if c.samples != n || c.data_fingerprint != fingerprint {
         return Err(TrainError::CheckpointMismatch(format!(

@@ -82,6 +82,8 @@ pub(crate) fn lower_times(n: usize, l: &[f64], z: &[f64], alpha: f64, out: &mut 
         let n = op.n;
         let z: [&[f64]; C] = std::array::from_fn(|c| &op.z[(j0 + c) * n..(j0 + c + 1) * n]);
         let mut acc = [[0.0f64; R]; C];
+        // `k` picks a column of L and an entry of each of the C columns of Z at once.
+        #[allow(clippy::needless_range_loop)]
         for k in 0..(i0 + R).min(n) {
             let lk: &[f64; R] = op.l[k * n + i0..k * n + i0 + R].try_into().expect("block");
             let zk: [f64; C] = std::array::from_fn(|c| z[c][k]);
@@ -142,7 +144,7 @@ pub(crate) fn lower_times(n: usize, l: &[f64], z: &[f64], alpha: f64, out: &mut 
 /// column-major: `out.gemm(1.0, X, W, 1.0)`'s bits.
 pub(crate) fn add_product(rows: usize, k: usize, x: &[f64], w: &[f64], out: &mut [f64]) {
     assert_eq!(x.len(), rows * k, "X is rows × k");
-    let cols = if k == 0 { out.len() / rows.max(1) } else { w.len() / k };
+    let cols = w.len().checked_div(k).unwrap_or_else(|| out.len() / rows.max(1));
     assert!(w.len() == k * cols && out.len() == rows * cols, "W is k × cols, out rows × cols");
     if rows == 0 || cols == 0 || k == 0 {
         return; // `gemm` with β = 1 leaves `out` as it is
