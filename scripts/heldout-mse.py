@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Loss of a trained MLP on held-out data shards, beside the validation loss it recorded.
 
-`craneplan train` holds out 10 % of the *rows* for validation, so a trajectory (and for
+`craneplan train --split rows` (the shipped nets' split) holds out 10 % of the *rows*, so a trajectory (and for
 trees a layout) can have rows on both sides; this script measures what that hides, by
 the same loss (MSE of the standardised targets) on shards the net never saw. It reads the
 safetensors files with the standard `safetensors` package and numpy, and re-implements
