@@ -242,33 +242,40 @@ fn plan_writes_a_validated_trajectory_file() {
 /// A training shard as the data-set generator writes it: F32 `inputs` [n, ni] and
 /// `targets` [n, nt], written with the reference `safetensors` crate.
 fn write_shard(path: &Path, inputs: &[f32], targets: &[f32], ni: usize, nt: usize) {
-    use safetensors::tensor::{Dtype, TensorView};
-    let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-    let (xb, yb) = (bytes(inputs), bytes(targets));
-    let n = inputs.len() / ni;
-    let x = TensorView::new(Dtype::F32, vec![n, ni], &xb).unwrap();
-    let y = TensorView::new(Dtype::F32, vec![n, nt], &yb).unwrap();
-    std::fs::write(path, safetensors::serialize([("inputs", x), ("targets", y)], None).unwrap()).unwrap();
+    write_shard_with_problems(path, inputs, targets, ni, nt, None);
 }
 
-/// [`write_shard`] with a `row_problem` tensor, as `craneplan generate` writes it.
+/// An empty `craneplan-NAME-PID` folder in the temporary directory and its `data` subfolder.
+fn fresh_data_dir(name: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("craneplan-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let data = dir.join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    (dir, data)
+}
+
+/// A shard with `inputs` and `targets`, and a `row_problem` tensor as `craneplan generate`
+/// writes it if `problem` is given.
 fn write_shard_with_problems(
     path: &Path,
     inputs: &[f32],
     targets: &[f32],
     ni: usize,
     nt: usize,
-    problem: &[i64],
+    problem: Option<&[i64]>,
 ) {
     use safetensors::tensor::{Dtype, TensorView};
     let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
     let (xb, yb) = (bytes(inputs), bytes(targets));
-    let pb: Vec<u8> = problem.iter().flat_map(|p| p.to_le_bytes()).collect();
+    let pb: Vec<u8> = problem.unwrap_or_default().iter().flat_map(|p| p.to_le_bytes()).collect();
     let n = inputs.len() / ni;
-    let x = TensorView::new(Dtype::F32, vec![n, ni], &xb).unwrap();
-    let y = TensorView::new(Dtype::F32, vec![n, nt], &yb).unwrap();
-    let p = TensorView::new(Dtype::I64, vec![n], &pb).unwrap();
-    let tensors = [("inputs", x), ("targets", y), ("row_problem", p)];
+    let mut tensors = vec![
+        ("inputs", TensorView::new(Dtype::F32, vec![n, ni], &xb).unwrap()),
+        ("targets", TensorView::new(Dtype::F32, vec![n, nt], &yb).unwrap()),
+    ];
+    if problem.is_some() {
+        tensors.push(("row_problem", TensorView::new(Dtype::I64, vec![n], &pb).unwrap()));
+    }
     std::fs::write(path, safetensors::serialize(tensors, None).unwrap()).unwrap();
 }
 
@@ -276,10 +283,7 @@ fn write_shard_with_problems(
 /// (`--split auto`); `--split rows` gives the old row split; the model records which.
 #[test]
 fn train_splits_by_trajectory_where_rows_name_their_problem() {
-    let dir = std::env::temp_dir().join(format!("craneplan-train-split-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    let data = dir.join("data");
-    std::fs::create_dir_all(&data).unwrap();
+    let (dir, data) = fresh_data_dir("train-split");
     // 20 trajectories of 30 steps in two shards: 2 trajectories (60 rows) for validation.
     let (x, y) = synthetic(600, 0);
     let problem: Vec<i64> = (0..600).map(|r| r / 30).collect();
@@ -289,7 +293,7 @@ fn train_splits_by_trajectory_where_rows_name_their_problem() {
         &y[..600],
         3,
         2,
-        &problem[..300],
+        Some(&problem[..300]),
     );
     write_shard_with_problems(
         &data.join("shard-00001.safetensors"),
@@ -297,7 +301,7 @@ fn train_splits_by_trajectory_where_rows_name_their_problem() {
         &y[600..],
         3,
         2,
-        &problem[300..],
+        Some(&problem[300..]),
     );
     let d = data.to_str().unwrap();
     let out = dir.join("net.safetensors");
@@ -341,10 +345,7 @@ fn safetensors_metadata(path: &Path) -> std::collections::HashMap<String, String
 
 #[test]
 fn train_writes_model_loss_csv_and_plot_and_resumes() {
-    let dir = std::env::temp_dir().join(format!("craneplan-train-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    let data = dir.join("data");
-    std::fs::create_dir_all(&data).unwrap();
+    let (dir, data) = fresh_data_dir("train");
     let (x, y) = synthetic(300, 0);
     write_shard(&data.join("shard-000.safetensors"), &x, &y, 3, 2);
     let (x, y) = synthetic(200, 300);

@@ -43,6 +43,18 @@ fn via_matrixmultiply(m: usize, k: usize, n: usize) -> bool {
     m > 5 && k > 5 && n > 5 && k <= 256
 }
 
+/// nalgebra's `out = α·A B + β·out` on column-major slices: `a` is (A, rows, inner), `b`
+/// is (B, columns).
+fn gemm(alpha: f64, a: (&[f64], usize, usize), b: (&[f64], usize), beta: f64, out: &mut [f64]) {
+    let ((a, m, k), (b, n)) = (a, b);
+    DMatrixViewMut::from_slice(out, m, n).gemm(
+        alpha,
+        &DMatrixView::from_slice(a, m, k),
+        &DMatrixView::from_slice(b, k, n),
+        beta,
+    );
+}
+
 #[inline(always)]
 fn madd<const FUSED: bool>(a: f64, b: f64, acc: f64) -> f64 {
     if FUSED { a.mul_add(b, acc) } else { acc + a * b }
@@ -57,13 +69,7 @@ pub(crate) fn lower_times(n: usize, l: &[f64], z: &[f64], alpha: f64, out: &mut 
     assert!(n > 0 && l.len() == n * n && z.len().is_multiple_of(n) && out.len() == z.len());
     let m = z.len() / n;
     if !via_matrixmultiply(n, n, m) {
-        DMatrixViewMut::from_slice(out, n, m).gemm(
-            alpha,
-            &DMatrixView::from_slice(l, n, n),
-            &DMatrixView::from_slice(z, n, m),
-            0.0,
-        );
-        return;
+        return gemm(alpha, (l, n, n), (z, m), 0.0, out);
     }
     struct Op<'a, const FUSED: bool> {
         n: usize,
@@ -150,13 +156,7 @@ pub(crate) fn add_product(rows: usize, k: usize, x: &[f64], w: &[f64], out: &mut
         return; // `gemm` with β = 1 leaves `out` as it is
     }
     if !via_matrixmultiply(rows, k, cols) {
-        DMatrixViewMut::from_slice(out, rows, cols).gemm(
-            1.0,
-            &DMatrixView::from_slice(x, rows, k),
-            &DMatrixView::from_slice(w, k, cols),
-            1.0,
-        );
-        return;
+        return gemm(1.0, (x, rows, k), (w, cols), 1.0, out);
     }
     struct Op<'a, const FUSED: bool> {
         rows: usize,
@@ -208,8 +208,7 @@ pub(crate) fn add_product(rows: usize, k: usize, x: &[f64], w: &[f64], out: &mut
 
 #[cfg(test)]
 mod tests {
-    use super::{add_product, lower_times};
-    use nalgebra::{DMatrixView, DMatrixViewMut};
+    use super::{add_product, gemm, lower_times};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use rand_distr::StandardNormal;
@@ -242,12 +241,7 @@ mod tests {
             let mut ours = vec![f64::NAN; n * m];
             lower_times(n, &l, &z, alpha, &mut ours);
             let mut theirs = vec![f64::NAN; n * m];
-            DMatrixViewMut::from_slice(&mut theirs, n, m).gemm(
-                alpha,
-                &DMatrixView::from_slice(&l, n, n),
-                &DMatrixView::from_slice(&z, n, m),
-                0.0,
-            );
+            gemm(alpha, (&l, n, n), (&z, m), 0.0, &mut theirs);
             same_bits(&ours, &theirs, &format!("lower_times n={n} m={m}"));
             for (e, a) in ours.iter().enumerate() {
                 let (i, j) = (e % n, e / n);
@@ -272,12 +266,7 @@ mod tests {
             let mut ours = c.clone();
             add_product(rows, k, &x, &w, &mut ours);
             let mut theirs = c.clone();
-            DMatrixViewMut::from_slice(&mut theirs, rows, cols).gemm(
-                1.0,
-                &DMatrixView::from_slice(&x, rows, k),
-                &DMatrixView::from_slice(&w, k, cols),
-                1.0,
-            );
+            gemm(1.0, (&x, rows, k), (&w, cols), 1.0, &mut theirs);
             same_bits(&ours, &theirs, &format!("add_product {rows}x{k}x{cols}"));
             for (e, a) in ours.iter().enumerate() {
                 let (i, j) = (e % rows, e / rows);
