@@ -23,6 +23,8 @@ for _ in $(seq 50); do
 done
 rm -f "$shot"
 # Virtual time lets the page run until it is idle (wasm compile, first frames) or 30 s.
+# The page's clock stands still while it computes, so the screenshot's compute times read
+# "< 0.1 ms"; in a real browser they are the planners' times.
 timeout 180 chromium --headless=new --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader \
   --disable-background-networking --disable-component-update --disable-sync --no-first-run \
   --user-data-dir="$profile" --window-size=1400,860 --virtual-time-budget=30000 \
