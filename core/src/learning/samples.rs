@@ -377,10 +377,11 @@ fn read_shard(bytes: &[u8]) -> Result<Shard, String> {
             Some(text) => {
                 let spec: super::dataset::DatasetSpec =
                     serde_json::from_str(text).map_err(|e| format!("metadata 'spec': {e}"))?;
-                if spec.scenario == super::dataset::ScenarioKind::Trees && spec.per_layout == 0 {
+                let trees = spec.scenario == super::dataset::ScenarioKind::Trees;
+                if trees && spec.per_layout == 0 {
                     return Err("metadata 'spec': a trees data set with 0 problems per layout".into());
                 }
-                (spec.scenario == super::dataset::ScenarioKind::Trees).then_some(spec.per_layout)
+                trees.then_some(spec.per_layout)
             }
         },
     };

@@ -467,34 +467,33 @@ pub fn train(
 pub fn split_rows(data: Samples<'_>, config: &TrainConfig) -> Result<(Vec<usize>, Vec<usize>), TrainError> {
     let n = data.len();
     let frac = config.validation_fraction;
-    let too_few = |units: usize, what: &str| {
-        TrainError::BadConfig(format!(
-            "{units} {what} cannot be split {:.0}/{:.0} into non-empty training and validation sets",
-            100.0 * (1.0 - frac),
-            100.0 * frac
-        ))
+    // How many of `units` go to validation: at least one, and not all.
+    let n_val_of = |units: usize, what: &str| {
+        let n_val = (units as f64 * frac).round() as usize;
+        if (0.0..1.0).contains(&frac) && n_val > 0 && n_val < units {
+            Ok(n_val)
+        } else {
+            Err(TrainError::BadConfig(format!(
+                "{units} {what} cannot be split {:.0}/{:.0} into non-empty training and validation sets",
+                100.0 * (1.0 - frac),
+                100.0 * frac
+            )))
+        }
     };
     let mut split_rng = rng(config.seed, STREAM_SPLIT);
-    let groups = match (config.split, data.groups()) {
-        (Split::Rows, _) => None,
-        (s, Some(g)) => Some((s, g)),
-        (s, None) => {
-            return Err(TrainError::BadConfig(format!(
-                "a split by {} needs the group of every sample (Samples::with_groups)",
-                s.name()
-            )));
-        }
-    };
-    let Some((split, groups)) = groups else {
-        let n_val = (n as f64 * frac).round() as usize;
-        if !(0.0..1.0).contains(&frac) || n_val == 0 || n_val >= n {
-            return Err(too_few(n, "samples"));
-        }
+    if config.split == Split::Rows {
+        let n_val = n_val_of(n, "samples")?;
         let mut order: Vec<usize> = (0..n).collect();
         order.shuffle(&mut split_rng);
         let train = order.split_off(n_val);
         return Ok((order, train));
-    };
+    }
+    let groups = data.groups().ok_or_else(|| {
+        TrainError::BadConfig(format!(
+            "a split by {} needs the group of every sample (Samples::with_groups)",
+            config.split.name()
+        ))
+    })?;
     let mut index = std::collections::HashMap::new();
     let mut members: Vec<Vec<usize>> = Vec::new();
     for (r, g) in groups.iter().enumerate() {
@@ -505,10 +504,7 @@ pub fn split_rows(data: Samples<'_>, config: &TrainConfig) -> Result<(Vec<usize>
         members[k].push(r);
     }
     let n_groups = members.len();
-    let n_val = (n_groups as f64 * frac).round() as usize;
-    if !(0.0..1.0).contains(&frac) || n_val == 0 || n_val >= n_groups {
-        return Err(too_few(n_groups, split.name()));
-    }
+    let n_val = n_val_of(n_groups, config.split.name())?;
     let mut order: Vec<usize> = (0..n_groups).collect();
     order.shuffle(&mut split_rng);
     let rows = |gs: &[usize]| gs.iter().flat_map(|&g| members[g].iter().copied()).collect::<Vec<_>>();
