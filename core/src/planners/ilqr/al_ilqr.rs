@@ -26,7 +26,8 @@ type ZMatrix = SMatrix<f64, NZ, NZ>;
 type Gain = SMatrix<f64, NA, NX>;
 
 /// Diagonal cost weights.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CostWeights {
     /// Diagonal of `L_xx,k`.
     pub state: State,
@@ -57,7 +58,8 @@ impl Default for CostWeights {
 }
 
 /// Solver settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct IlqrSettings {
     /// Horizon N (controls), steps of `model.sampling_time`.
     pub horizon: usize,

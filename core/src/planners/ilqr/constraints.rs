@@ -53,7 +53,8 @@ impl ConstraintRow {
 }
 
 /// Margins of the constraints (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ConstraintSettings {
     /// Required clearance to every obstacle but the truck's boxes, m.
     pub collision_margin: f64,

@@ -20,7 +20,8 @@ use crate::scene::Scene;
 use web_time::Instant;
 
 /// When the MPC counts the goal as reached.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct GoalTolerance {
     /// max |q_i − q_goal,i| over all 7 joints (q5, q6 against their hanging values), rad/m.
     pub position: f64,
@@ -88,7 +89,8 @@ impl Default for GoalTolerance {
 }
 
 /// MPC settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MpcSettings {
     pub ilqr: IlqrSettings,
     pub tolerance: GoalTolerance,

@@ -666,7 +666,8 @@ fn eval_population<F: Fn(&Rollouts, &mut [f64]) + Sync>(
 }
 
 /// Settings of the crane planner (defaults: thesis Table 4.2).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct VpstoSettings {
     /// Joints D (the 5 actuated ones; fixed).
     pub dof: usize,
