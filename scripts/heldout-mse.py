@@ -10,7 +10,7 @@ the forward pass independently (standardise, Linear + ReLU per hidden layer, Lin
     .venv/bin/python scripts/heldout-mse.py MODEL NAME=GLOB [NAME=GLOB ...]
 
 e.g. `… assets/models/control-none.safetensors "seen=data/none-ilqr-c25/shard-*.safetensors"
-"fresh=DIR/shard-00008.safetensors"` (docs/REPRODUCTION.md, "Session 7: the leak, measured").
+"fresh=DIR/shard-00008.safetensors"` (docs/REPRODUCTION.md, "Validation loss and the split").
 """
 import glob
 import sys

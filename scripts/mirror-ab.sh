@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Interleaved A/B of reference-mirror bench binaries (copies of
-# target/release/deps/vpsto-<hash> before and after a change): ROUNDS rounds, each binary
+# target/release/deps/vpsto-<hash> built from two versions of the code): ROUNDS rounds, each binary
 # once per round (`full`: 1000 generations, seeds 1-5) on CPU 1; prints min and median CPU
 # per plan. Min-of-rounds is the figure to compare: this VM's speed drifts by up to 2x.
 #
