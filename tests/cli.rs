@@ -194,7 +194,7 @@ fn plan_writes_a_validated_trajectory_file() {
     let run = craneplan(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let v: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
-    assert_eq!(v["format"], "craneplan.trajectory/1");
+    assert_eq!(v["format"], "craneplan.trajectory/2");
     assert_eq!(v["planner"], "vpsto");
     let n = v["t"].as_array().unwrap().len();
     assert!(n > 10);
@@ -474,13 +474,18 @@ fn network_planners_use_the_shipped_models_and_reject_broken_files() {
         ]);
         assert!(o.status.success(), "{planner}: {}", String::from_utf8_lossy(&o.stderr));
         let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-        assert_eq!(doc["format"], "craneplan.trajectory/1");
+        assert_eq!(doc["format"], "craneplan.trajectory/2");
         assert_eq!(doc["planner"], planner);
         assert!(doc["duration"].as_f64().unwrap() > 0.5, "{planner}: {}", doc["duration"]);
         assert_eq!(doc["q"][0].as_array().unwrap().len(), 7);
         assert_eq!(doc["u"].is_array(), has_u, "{planner}: controls only for the control net");
         assert!(doc["validation"]["points"].as_u64().unwrap() >= 1000);
-        assert!(doc["settings"]["model"].as_str().unwrap().starts_with("shipped:"));
+        let key = if has_u { "control_net" } else { "via_point_net" };
+        let model = doc["settings"][key]["network"]["model"].as_str().unwrap();
+        assert!(model.starts_with("shipped:"), "{planner}: {model}");
+        // The typed reader takes what the CLI wrote, and gives the same document back.
+        let file = craneplan::planning::TrajectoryFile::load(&out).unwrap();
+        assert_eq!(serde_json::to_value(&file).unwrap(), doc);
     }
     // Truncated network: one error line, the earlier output stays.
     let good = std::fs::read(repo().join("assets/models/via-point-none.safetensors")).unwrap();

@@ -102,14 +102,14 @@ fn place_a_tree() {
     h.run();
     h.get_by_label("trees").click();
     h.run();
-    let Obstacles::Trees { positions } = h.state().state.obstacles.clone() else { panic!("trees loaded") };
+    let Obstacles::Trees { positions } = h.state().state.obstacles().clone() else { panic!("trees loaded") };
     let [x, y] = positions[1];
     let from = screen(&h, Vector3::new(x, y, 1.0));
     // Drag it along the ground to (5.5, 4.0); the pointer path is projected on z = 0.
     let to = screen(&h, Vector3::new(5.5, 4.0, 0.0));
     let grab_offset = from - screen(&h, Vector3::new(x, y, 0.0));
     drag(&mut h, from, to + grab_offset);
-    let Obstacles::Trees { positions } = h.state().state.obstacles.clone() else { panic!() };
+    let Obstacles::Trees { positions } = h.state().state.obstacles().clone() else { panic!() };
     let moved = positions[1];
     assert!((moved[0] - x).abs() + (moved[1] - y).abs() > 0.5, "tree 2 moved from ({x}, {y}) to {moved:?}");
     assert_eq!(positions[0], [1.5, 4.0], "tree 1 untouched");
@@ -120,12 +120,12 @@ fn place_a_tree() {
 fn move_the_wall() {
     let mut h = harness();
     h.run();
-    let Obstacles::Wall { height } = h.state().state.obstacles else { panic!("wall is the default") };
+    let &Obstacles::Wall { height } = h.state().state.obstacles() else { panic!("wall is the default") };
     let [cx, cy] = WALL_CENTER_XY;
     let from = screen(&h, Vector3::new(cx + 1.0, cy, height));
     let to = screen(&h, Vector3::new(cx + 1.0, cy, 3.0));
     drag(&mut h, from, to);
-    let Obstacles::Wall { height: new } = h.state().state.obstacles else { panic!() };
+    let &Obstacles::Wall { height: new } = h.state().state.obstacles() else { panic!() };
     assert!((new - 3.0).abs() < 0.15, "wall dragged from {height} m to {new} m, wanted ≈ 3 m");
     snapshot(&mut h, "workbench_wall_moved");
 }
@@ -209,7 +209,7 @@ fn compare_an_expert_with_the_network() {
         let t = &r.outcome.trajectory;
         let (first, last) = (t.q[0], *t.q.last().unwrap());
         for (i, &j) in ACTUATED.iter().enumerate() {
-            assert!((first[j] - s.start_qa[i]).abs() < 1e-6, "{planner:?} starts at the start");
+            assert!((first[j] - s.start_qa()[i]).abs() < 1e-6, "{planner:?} starts at the start");
             assert!((last[j] - goal_qa[i]).abs() < 2e-3, "{planner:?} ends at the goal (joint {j})");
         }
         let metrics = r.metrics.expect("validated");
@@ -301,7 +301,7 @@ fn files_round_trip_and_network_shape_errors() {
     s.set_wall_height(3.0);
     s.set_goal_target(Vector3::new(4.0, 5.5, 1.5));
     s.open_scenario(&file).unwrap();
-    assert_eq!(s.obstacles, Obstacles::Wall { height: 1.7 });
+    assert_eq!(s.obstacles(), &Obstacles::Wall { height: 1.7 });
     assert!((s.goal.qa.unwrap() - goal).norm() < 1e-12, "goal restored");
     assert!(s.open_scenario(&dir.join("missing.toml")).unwrap_err().contains("missing.toml"));
 
@@ -310,7 +310,7 @@ fn files_round_trip_and_network_shape_errors() {
     assert_eq!(written.len(), 4, "JSON and CSV of both networks' plans: {written:?}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&written[0]).unwrap()).unwrap();
-    assert_eq!(doc["format"], "craneplan.trajectory/1");
+    assert_eq!(doc["format"], "craneplan.trajectory/2");
     assert_eq!(doc["planner"], "vpsto-net");
     let csv = std::fs::read_to_string(&written[1]).unwrap();
     assert_eq!(csv.lines().count(), doc["t"].as_array().unwrap().len() + 1, "header + one row per sample");
@@ -356,7 +356,7 @@ fn files_round_trip_and_network_shape_errors() {
 fn playback_starts_at_the_start_pose() {
     let mut s = State::new(Arc::new(Model::default_crane()));
     let m = s.model.clone();
-    let start = gripper(&m, &hanging_configuration(&m, &s.start_qa));
+    let start = gripper(&m, &hanging_configuration(&m, &s.start_qa()));
     assert!(s.result(Planner::VpstoNet).is_some());
     s.timeline.restart();
     let spec = s.scene_spec();
@@ -369,8 +369,8 @@ fn playback_starts_at_the_start_pose() {
     assert!(s.scene_spec().show_crane);
 }
 
-/// Playing in the window: the timeline advances frame by frame and keeps playing (a
-/// first version paused itself because the scrubber re-rounded the time every frame).
+/// Playing in the window: the timeline advances frame by frame and keeps playing (the
+/// scrubber must not re-round the time every frame, which would pause it).
 #[test]
 fn playback_plays_in_the_ui() {
     let mut h = harness();

@@ -3,8 +3,6 @@
 
 pub mod export;
 pub mod gui;
-pub mod models;
-pub mod planning;
 #[cfg(all(feature = "publish", not(target_arch = "wasm32")))]
 pub mod publish;
 #[cfg(not(target_arch = "wasm32"))]

@@ -7,8 +7,8 @@
 //! link can show a result, and so that the browser test covers the web's planner path.
 
 use crate::gui::{Workbench, viewport};
-use crate::planning::PlannerKind;
 use craneplan::Model;
+use craneplan::planning::Planner;
 use std::sync::Arc;
 use wasm_bindgen::JsCast;
 
@@ -66,8 +66,8 @@ fn show_message(text: &str) {
 }
 
 /// The expert named by `?plan=NAME` in the page's address, if any.
-fn planner_in_query() -> Option<PlannerKind> {
+fn planner_in_query() -> Option<Planner> {
     let search = web_sys::window()?.location().search().ok()?;
     let name = search.trim_start_matches('?').split('&').find_map(|kv| kv.strip_prefix("plan="))?;
-    PlannerKind::EXPERTS.into_iter().find(|p| p.name() == name)
+    Planner::EXPERTS.into_iter().find(|p| p.name() == name)
 }

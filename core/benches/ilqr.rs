@@ -81,7 +81,7 @@ fn main() {
                 r.used_lift_guess,
                 r.steps,
                 r.iterations,
-                r.initial_solve.stop.key,
+                r.initial_solve.stop.kind.key(),
                 r.initial_solve.iterations,
                 r.compute_time_s,
                 r.gripper_error,

@@ -1,4 +1,4 @@
-//! Reference-mirror benchmark (issue 3, "Must reach"): VP-STO on a 5-DoF point robot,
+//! Reference-mirror benchmark (docs/PERFORMANCE.md): VP-STO on a 5-DoF point robot,
 //! q0 = 0 → qT = 1, velocity limits [1, 1, 1, 0.8, 0.8], acceleration limits [4, 4, 4, 6, 6],
 //! an axis-aligned box centred at 0.5 with half-extent 0.25 in every joint, cost
 //! T + 1000·(points in the box)/K + 1000·(limit violations)/(D·K), λ = 50, 8 free
@@ -30,7 +30,7 @@ fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, us
     let cpu = cpu_time() - t0;
     let ro = space.rollout(&r.x);
     let t = ro.duration(0, &space.v_max, &space.a_max);
-    (t, r.cost, cpu, r.iterations, r.stop.key)
+    (t, r.cost, cpu, r.iterations, r.stop.kind.key())
 }
 
 /// CPU time of this thread, s: the scheduler's run time in /proc (nanoseconds), else the
@@ -123,7 +123,7 @@ fn crane() {
                 r.duration,
                 r.compute_time_s,
                 r.iterations,
-                r.stop.key,
+                r.stop.kind.key(),
                 r.validation.collision_free,
                 r.validation.min_clearance
             );

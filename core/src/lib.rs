@@ -8,11 +8,13 @@
 pub mod collision;
 pub mod dynamics;
 pub mod eval;
+pub mod generate;
 pub mod io;
 pub mod kinematics;
 pub mod learning;
 pub mod model;
 pub mod planners;
+pub mod planning;
 pub mod scene;
 pub mod spatial;
 pub mod trajectory;

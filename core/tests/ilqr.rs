@@ -1,6 +1,7 @@
 //! AL-iLQR and its MPC driver: exact Jacobians vs finite differences, constraint gradients,
 //! convergence, monotone inner loop, obstacle avoidance, MPC success.
 //! Run: `cargo test -p craneplan --release --test ilqr`
+use craneplan::planners::StopKind;
 
 use craneplan::collision::CollisionChecker;
 use craneplan::dynamics::{State, join_state, state_at_rest, step};
@@ -206,21 +207,21 @@ fn converges_without_obstacles_and_cost_decreases_monotonically() {
         let t = std::time::Instant::now();
         let mut r = s.solve();
         check_monotone(&r);
-        if r.stop.key != "converged" || (s.xs[80] - s.goal()).fixed_rows::<7>(0).amax() > 0.05 {
+        if r.stop.kind != StopKind::Converged || (s.xs[80] - s.goal()).fixed_rows::<7>(0).amax() > 0.05 {
             // The direct path is blocked by the stake wall: start from the lift guess.
             s.initialize(&start_state(&model), lift_swing_guess(&model, &start_state(&model), &goal, 80));
             r = s.solve();
         }
         eprintln!(
             "goal {goal:?}: {:?} {} iters {} outer, cost {:.4}, viol {:.2e}, {:.3} s",
-            r.stop.key,
+            r.stop.kind.key(),
             r.iterations,
             r.outer_iterations,
             r.cost,
             r.max_violation,
             t.elapsed().as_secs_f64()
         );
-        assert_eq!(r.stop.key, "converged", "{:?} worst {:?}", r.stop, s.worst_constraint());
+        assert_eq!(r.stop.kind, StopKind::Converged, "{:?} worst {:?}", r.stop, s.worst_constraint());
         assert!(r.max_violation <= 1e-3);
         check_monotone(&r);
         let end = s.xs.last().unwrap();

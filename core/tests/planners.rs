@@ -3,9 +3,9 @@
 use craneplan::collision::CollisionChecker;
 use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
 use craneplan::model::{ActuatedVector, Data, JointVector, Model};
-use craneplan::planners::Trajectory;
 use craneplan::planners::goals::{GOAL_CLEARANCE, GoalError, GoalSampler, WORK_AREA, check_goal};
 use craneplan::planners::validation::{MIN_VALIDATION_POINTS, validate};
+use craneplan::planners::{StopKind, Trajectory};
 use craneplan::scene::Scenario;
 
 #[test]
@@ -124,7 +124,7 @@ fn validation_catches_a_collision_between_coarse_samples() {
 }
 
 /// Cancelling from the progress callback stops both planners within a generation / step,
-/// with `stop.key = "cancelled"`; progress fractions rise within [0, 1].
+/// with `stop.kind = StopKind::Cancelled`; progress fractions rise within [0, 1].
 #[test]
 fn planners_report_progress_and_stop_when_cancelled() {
     use craneplan::planners::RunControl;
@@ -148,7 +148,7 @@ fn planners_report_progress_and_stop_when_cancelled() {
     let control = RunControl { cancel: Some(&cancel), progress: Some(&progress) };
     let checker = craneplan::collision::CollisionChecker::new(&model, &scene);
     let r = plan_with(&model, &checker, &start, &goal, &VpstoSettings::default(), &control);
-    assert_eq!(r.stop.key, "cancelled", "{:?}", r.stop);
+    assert_eq!(r.stop.kind, StopKind::Cancelled, "{:?}", r.stop);
     // 20 % of the 200-generation budget (100 + 4 refinements × 25), plus the one running.
     assert!(r.iterations <= 42, "stopped late: {} generations", r.iterations);
     let f = seen.lock().unwrap().clone();
@@ -158,7 +158,7 @@ fn planners_report_progress_and_stop_when_cancelled() {
     seen.lock().unwrap().clear();
     let x0 = craneplan::dynamics::state_at_rest(&model.start_configuration());
     let r = plan_mpc_with(&model, &scene, &x0, &goal, &MpcSettings::default(), &control);
-    assert_eq!(r.stop.key, "cancelled", "{:?}", r.stop);
+    assert_eq!(r.stop.kind, StopKind::Cancelled, "{:?}", r.stop);
     assert!(!r.success && r.steps > 0 && r.steps <= 31, "{} steps", r.steps);
     assert_eq!(r.trajectory.len(), r.steps + 1);
 }

@@ -102,6 +102,18 @@ fn unknown_keys_are_rejected_by_name() {
     assert!(msg.contains("width"), "{msg}");
     let (_, msg) = parse_error("name = \"x\"\n[obstacles]\nkind = \"forest\"\n");
     assert!(msg.contains("forest") && msg.contains("trees"), "{msg}");
+    // The obstacle kind without parameters refuses parameters too.
+    let (line, msg) =
+        parse_error("name = \"x\"\n[obstacles]\nkind = \"none\"\nthis_key_does_not_exist = 1\n");
+    assert!(msg.contains("this_key_does_not_exist"), "{msg}");
+    assert!(line.is_some(), "{msg}");
+    // The shipped file with the key appended, as a user would edit it.
+    let text = format!("{}this_key_does_not_exist = 1\n", include_str!("../../assets/scenarios/none.toml"));
+    assert!(craneplan::scene::Scenario::from_toml_str(&text).is_err());
+    // And it still reads and writes without the key.
+    let sc = craneplan::scene::Scenario::builtin("none").unwrap();
+    let back = craneplan::scene::Scenario::from_toml_str(&sc.to_toml_string().unwrap()).unwrap();
+    assert_eq!(back, sc);
 }
 
 #[test]

@@ -1,3 +1,4 @@
+use craneplan::planners::StopKind;
 use craneplan::planners::vpsto::cmaes::{Cmaes, CmaesOptions};
 
 fn run(
@@ -31,7 +32,7 @@ fn rosenbrock(x: &[f64]) -> f64 {
 fn cmaes_sphere() {
     let r = run(sphere, 10, 1, 2000);
     assert!(r.f_best < 1e-10, "{r:?}");
-    assert_ne!(r.stop.key, "iteration_cap");
+    assert_ne!(r.stop.kind, StopKind::IterationCap);
 }
 
 #[test]
@@ -145,7 +146,7 @@ fn population_durations_match_the_full_basis() {
     assert!(some_inside, "the test population should touch the box");
 }
 
-/// The reference-mirror problem (issue 3), one seed, fewer generations than the benchmark.
+/// The reference-mirror problem (the public reference's benchmark), one seed, fewer generations than the benchmark.
 #[test]
 fn reference_mirror_reaches_reference_quality() {
     let space = mirror::space();

@@ -1,6 +1,7 @@
 //! Parsing of joint vectors and other numeric command-line values.
 
 use anyhow::{Result, bail};
+use craneplan::planning::Planner;
 
 /// Parse `N` comma-separated finite numbers; `what` names the values for messages
 /// (e.g. `["q1", …]`).
@@ -18,6 +19,13 @@ pub fn parse_vector<const N: usize>(flag: &str, text: &str, names: [&str; N]) ->
         out[i] = v;
     }
     Ok(out)
+}
+
+/// Clap's parser of a planner name (`vpsto`, `ilqr`, `vpsto-net`, `oc-net`; listed in `--help`).
+pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = Planner> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(Planner::NAMES)
+        .map(|s| Planner::from_name(&s).expect("PossibleValuesParser passes only listed names"))
 }
 
 pub const Q_NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];

@@ -11,17 +11,18 @@ use anyhow::{Context, Result, bail};
 use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::eval::{Summary, TestProblem, TestSet, TrajectoryMetrics, evaluate, to_csv};
+use craneplan::generate::expert_planner;
+use craneplan::generate::expert_succeeded;
 use craneplan::kinematics::{forward_kinematics, gripper_position};
 use craneplan::learning::dataset::{Expert, ScenarioKind};
-use craneplan::learning::generate::expert_succeeded;
 use craneplan::learning::network::Network;
 use craneplan::learning::policy::Horizon;
 use craneplan::model::Data;
-use craneplan::planners::ilqr::{GoalCheck, GoalTolerance};
+use craneplan::planners::ilqr::GoalTolerance;
 use craneplan::planners::validation::validate;
-use craneplan::planners::{RunControl, Trajectory};
+use craneplan::planners::{RunControl, StopKind, Trajectory};
+use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, Problem, plan};
 use craneplan::trajectory::HangingOffset;
-use craneplan_app::planning::{NetworkChoice, PlannerKind, Problem, RunOptions, run_with};
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use serde_json::json;
@@ -207,14 +208,10 @@ fn write_recording(
     use craneplan_app::record::{Recording, Run, save_all};
     anyhow::ensure!(!examples.is_empty(), "--rerun: no example problems (--examples 0)");
     let expert = set.spec.expert.name();
-    let net = match set.spec.expert {
-        Expert::Vpsto => PlannerKind::VpstoNet,
-        Expert::Ilqr => PlannerKind::OcNet,
-    }
-    .name();
+    let net = network_planner(set.spec.expert).name();
     struct Facts {
-        expert: (craneplan::planners::validation::Validation, serde_json::Value),
-        net: (craneplan::planners::validation::Validation, serde_json::Value),
+        expert: (craneplan::planners::validation::Validation, String),
+        net: (craneplan::planners::validation::Validation, String),
     }
     let facts: Vec<Facts> = examples
         .iter()
@@ -233,9 +230,10 @@ fn write_recording(
                 "first_collision_s": m.collision.first_collision_s, "depth_m": m.collision.depth,
                 "goal_gripper_error_m": m.goal.gripper, "final_energy": m.goal.energy,
             });
+            let text = |v: serde_json::Value| serde_json::to_string_pretty(&v).unwrap_or_default();
             Facts {
-                expert: (validate(model, &mut checker, &e.expert, &p.goal_qa), expert_facts),
-                net: (validate(model, &mut checker, &e.net, &p.goal_qa), net_facts),
+                expert: (validate(model, &mut checker, &e.expert, &p.goal_qa), text(expert_facts)),
+                net: (validate(model, &mut checker, &e.net, &p.goal_qa), text(net_facts)),
             }
         })
         .collect();
@@ -251,14 +249,14 @@ fn write_recording(
                     trajectory: &e.expert,
                     goal_qa: Some(&e.problem.goal_qa),
                     validation: Some(&f.expert.0),
-                    settings: Some(&f.expert.1),
+                    settings: Some(f.expert.1.clone()),
                 },
                 Run {
                     name: net,
                     trajectory: &e.net,
                     goal_qa: Some(&e.problem.goal_qa),
                     validation: Some(&f.net.0),
-                    settings: Some(&f.net.1),
+                    settings: Some(f.net.1.clone()),
                 },
             ],
         })
@@ -292,7 +290,7 @@ fn load_network(args: &EvalArgs, set: &TestSet) -> Result<(Network, String)> {
         }
         None => NetworkChoice::Shipped,
     };
-    craneplan_app::planning::network_for(policy, &scenario.obstacles, choice).context("--model")
+    craneplan::planning::network_for(policy, &scenario.obstacles, choice).context("--model")
 }
 
 /// Plan every test problem with the network and measure it (problems in parallel).
@@ -306,10 +304,7 @@ fn evaluate_all(
 ) -> Result<Vec<EvaluatedProblem>> {
     use rayon::prelude::*;
     let hanging = HangingOffset::new(model);
-    let kind = match set.spec.expert {
-        Expert::Vpsto => PlannerKind::VpstoNet,
-        Expert::Ilqr => PlannerKind::OcNet,
-    };
+    let kind = network_planner(set.spec.expert);
     set.problems
         .par_iter()
         .map(|p| {
@@ -317,18 +312,18 @@ fn evaluate_all(
                 Some(cap) => Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap },
                 None => Horizon::Steps(p.expert_steps().unwrap_or(0)),
             };
-            let options = RunOptions { control_horizon: Some(horizon), mpc_step_cap: None };
-            let out = run_with(
+            let settings = PlannerSettings { control_horizon: Some(horizon), ..PlannerSettings::seeded(0) };
+            let problem = planning_problem(model, p).with_context(|| format!("test problem {}", p.index))?;
+            let out = plan(
                 model,
                 kind,
-                &planning_problem(model, p),
-                0,
+                &problem,
+                &settings,
                 NetworkChoice::Loaded(net, source),
                 &RunControl::default(),
-                &options,
             )
             .with_context(|| format!("test problem {}", p.index))?;
-            let reached = until_goal.map(|_| out.stop.key == "goal_reached");
+            let reached = until_goal.map(|_| out.stop.kind == StopKind::GoalReached);
             let mut checker = CollisionChecker::new(model, &p.scenario.scene());
             let metrics = evaluate(model, &mut checker, p, &out.trajectory, out.compute_time_s, reached);
             bar.inc(1);
@@ -342,40 +337,39 @@ fn evaluate_all(
         .collect()
 }
 
-fn planning_problem(model: &Model, p: &TestProblem) -> Problem {
-    Problem {
-        scenario: p.scenario.clone(),
-        start_qa: p.start_qa,
-        goal_qa: p.goal_qa,
-        goal_gripper: GoalCheck::new(model, &p.goal_qa).goal_gripper,
+/// The network planner that imitates the expert of a data set.
+fn network_planner(expert: Expert) -> Planner {
+    match expert {
+        Expert::Vpsto => Planner::VpstoNet,
+        Expert::Ilqr => Planner::OcNet,
     }
+}
+
+fn planning_problem(model: &Model, p: &TestProblem) -> Result<Problem> {
+    Ok(Problem::new(model, p.scenario.clone(), Some(p.start_qa), p.goal_qa)?)
 }
 
 /// `--rerun-expert N`: the expert on the first N problems, one after the other, timed.
 fn rerun_expert(ctx: &Globals, set: &TestSet, args: &EvalArgs) -> Result<ExpertRerun> {
     let model = &ctx.model;
     let n = args.rerun_expert.min(set.problems.len());
-    let kind = match set.spec.expert {
-        Expert::Vpsto => PlannerKind::Vpsto,
-        Expert::Ilqr => PlannerKind::Ilqr,
-    };
+    let kind = expert_planner(set.spec.expert);
     let bar = progress_bar(ctx.json, n as u64, "expert re-runs");
-    let options = RunOptions { control_horizon: None, mpc_step_cap: args.expert_step_cap };
     let (mut times, mut succeeded) = (Vec::new(), 0);
     for p in &set.problems[..n] {
-        let out = run_with(
-            model,
-            kind,
-            &planning_problem(model, p),
-            set.spec.expert_seed(p.index),
-            NetworkChoice::Shipped,
-            &RunControl::default(),
-            &options,
-        )
-        .with_context(|| format!("expert on test problem {}", p.index))?;
+        // The data set's own expert settings; the population on all cores (same result, the
+        // re-run is timed).
+        let mut settings = PlannerSettings::for_problem(&set.spec, p.index);
+        settings.vpsto.parallel = true;
+        if let Some(cap) = args.expert_step_cap {
+            settings.mpc.step_cap = cap;
+        }
+        let problem = planning_problem(model, p).with_context(|| format!("test problem {}", p.index))?;
+        let out = plan(model, kind, &problem, &settings, NetworkChoice::Shipped, &RunControl::default())
+            .with_context(|| format!("expert on test problem {}", p.index))?;
         let mut checker = CollisionChecker::new(model, &p.scenario.scene());
         let v = validate(model, &mut checker, &out.trajectory, &p.goal_qa);
-        let reached = kind == PlannerKind::Vpsto || out.stop.key == "goal_reached";
+        let reached = kind == Planner::Vpsto || out.stop.kind == StopKind::GoalReached;
         if reached && expert_succeeded(&v) {
             succeeded += 1;
         }

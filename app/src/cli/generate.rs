@@ -4,8 +4,8 @@
 
 use super::{Globals, print_json};
 use anyhow::{Context, Result, bail};
+use craneplan::generate::{Progress, ShardAssignment, generate};
 use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
-use craneplan::learning::generate::{ExpertSettings, Progress, ShardAssignment, generate};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -86,7 +86,7 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
         Progress::Problem => bar.inc(1),
         Progress::Shard { index } => bar.set_message(format!("shard {index} written")),
     };
-    let report = generate(&ctx.model, &args.out, &spec, &ExpertSettings::default(), assignment, &on_progress)
+    let report = generate(&ctx.model, &args.out, &spec, assignment, &on_progress)
         .with_context(|| format!("generating into {}", args.out.display()))?;
     bar.finish_and_clear();
     if ctx.json {

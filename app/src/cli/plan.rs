@@ -1,6 +1,6 @@
-//! `craneplan plan`: one planning problem (scenario, start, goal) solved by an expert
-//! planner, densely validated, written as a `craneplan.trajectory/1` JSON document
-//! (format in docs/TRAJECTORY_FORMAT.md).
+//! `craneplan plan`: one planning problem (scenario, start, goal) solved by a planner,
+//! densely validated, written as a trajectory file (`craneplan::planning::TrajectoryFile`,
+//! docs/TRAJECTORY_FORMAT.md).
 
 use super::args::{QA_NAMES, parse_vector};
 use super::output::write_atomic;
@@ -9,11 +9,10 @@ use super::{Globals, print_json};
 use anyhow::{Context, Result, bail};
 use craneplan::collision::CollisionChecker;
 use craneplan::kinematics::ik::solve_gripper_position;
-use craneplan::model::{ActuatedVector, Data};
-use craneplan::planners::goals::check_goal;
+use craneplan::model::ActuatedVector;
+use craneplan::planning::{Planner, Problem, TrajectoryFile};
 use craneplan::scene::{Obstacles, Scenario};
-use craneplan_app::export::{Metrics, trajectory_csv, trajectory_json};
-use craneplan_app::planning::{PlannerKind, Problem};
+use craneplan_app::export::trajectory_csv;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -46,8 +45,8 @@ pub struct PlanArgs {
     #[command(flatten)]
     problem: ProblemArgs,
     /// Planner: an expert (vpsto, ilqr) or a network (vpsto-net, oc-net).
-    #[arg(long, value_enum)]
-    planner: PlannerKind,
+    #[arg(long, value_parser = super::args::planner_parser())]
+    planner: Planner,
     /// Network file for vpsto-net / oc-net (from `craneplan train`); default: the shipped
     /// network for the scenario (assets/models/).
     #[arg(long)]
@@ -115,13 +114,15 @@ fn goal_qa(g: &Globals, a: &ProblemArgs, scenario: &Scenario) -> Result<Option<A
 pub fn optional_problem(g: &Globals, a: &ProblemArgs) -> Result<(Scenario, Option<Problem>)> {
     let scenario = scenario_with_overrides(g, a)?;
     let Some(goal_qa) = goal_qa(g, a, &scenario)? else { return Ok((scenario, None)) };
-    let m = &g.model;
-    let start_qa = scenario.start_qa_or_default(m);
-    let mut checker = CollisionChecker::new(m, &scenario.scene());
-    let mut data = Data::new(m);
-    let goal_gripper = check_goal(m, &mut checker, &mut data, &goal_qa).context("invalid goal")?;
-    check_goal(m, &mut checker, &mut data, &start_qa).context("invalid start")?;
-    Ok((scenario.clone(), Some(Problem { scenario, start_qa, goal_qa, goal_gripper })))
+    let problem = Problem::new(&g.model, scenario.clone(), None, goal_qa)?;
+    Ok((scenario, Some(problem)))
+}
+
+/// A trajectory file planned elsewhere, with its scenario checked against this crane.
+pub fn load_trajectory(g: &Globals, path: &std::path::Path) -> Result<TrajectoryFile> {
+    let file = TrajectoryFile::load(path)?;
+    file.scenario.validate(&g.model).with_context(|| format!("{}: its scenario", path.display()))?;
+    Ok(file)
 }
 
 pub fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
@@ -136,34 +137,40 @@ pub fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
 pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
     let p = problem(g, &a.problem)?;
     let outcome = super::planners::run(g, a.planner, &p, a.seed, a.model.as_deref())?;
-    let metrics = Metrics::of(&g.model, &p, &outcome.trajectory);
+    let mut checker = CollisionChecker::new(&g.model, &p.scenario.scene());
+    let metrics = outcome.metrics(&g.model, &p, &mut checker);
     let v = metrics.validation;
-    let doc = trajectory_json(a.planner.name(), &p, &outcome, &metrics);
+    let file = TrajectoryFile::new(&p, &outcome, &metrics);
     if let Some(out) = &a.out {
-        write_atomic(out, serde_json::to_string(&doc)?.as_bytes())?;
+        file.save(out)?;
     }
     if let Some(csv) = &a.csv {
         write_atomic(csv, trajectory_csv(&outcome.trajectory).as_bytes())?;
     }
     if let Some(path) = &a.rerun {
-        let run = craneplan_app::record::Run {
-            name: a.planner.name(),
-            trajectory: &outcome.trajectory,
-            goal_qa: Some(&p.goal_qa),
-            validation: Some(&v),
-            settings: Some(&outcome.settings),
-        };
+        let run = craneplan_app::record::Run::of(a.planner.name(), &p, &outcome, &v);
         craneplan_app::record::save(&g.model, &p.scenario, &[run], path)?;
     }
-    if g.json && a.out.is_none() {
-        return print_json(&doc);
+    if g.json {
+        // With --out the file holds the document; stdout says where it went.
+        return match &a.out {
+            None => print_json(&serde_json::to_value(&file)?),
+            Some(out) => print_json(&serde_json::json!({
+                "out": out.display().to_string(),
+                "planner": a.planner.name(),
+                "duration": file.duration,
+                "compute_time_s": file.compute_time_s,
+                "stop_reason": file.stop_reason,
+                "validation": file.validation,
+            })),
+        };
     }
     println!(
         "{}: {:.2} s trajectory in {:.3} s compute, stopped: {} ({})",
         a.planner.name(),
         outcome.trajectory.duration(),
         outcome.compute_time_s,
-        outcome.stop.key,
+        outcome.stop.kind.key(),
         outcome.stop.detail
     );
     println!(

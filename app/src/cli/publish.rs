@@ -6,12 +6,13 @@ use super::plan::{ProblemArgs, problem};
 use super::{Globals, print_json};
 use anyhow::{Result, bail};
 use craneplan::planners::{RunControl, Trajectory};
-use craneplan_app::planning::{self, NetworkChoice, PlannerKind};
+use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, plan};
 use craneplan_app::publish::{
     DEFAULT_ENDPOINT, Publisher, Role, SETTLE, StateEncoder, check_endpoint, scene_payload,
     trajectory_payload,
 };
 use serde_json::json;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -21,8 +22,12 @@ pub struct PublishArgs {
     problem: ProblemArgs,
     /// Planners whose trajectories are published, comma-separated (networks use the
     /// shipped nets; one missing for the scenario is skipped with a note).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "vpsto-net")]
-    planners: Vec<PlannerKind>,
+    #[arg(long, value_parser = super::args::planner_parser(), value_delimiter = ',', default_value = "vpsto-net")]
+    planners: Vec<Planner>,
+    /// Publish a trajectory file planned elsewhere instead of planning (once per file;
+    /// the first file's scenario and goal are published; one run per planner).
+    #[arg(long, value_name = "FILE")]
+    trajectory: Vec<PathBuf>,
     /// Random seed of the experts.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -59,20 +64,41 @@ pub fn publish_cmd(g: &Globals, a: &PublishArgs) -> Result<ExitCode> {
     {
         bail!("--rate: give messages per second in (0, 10000], got {r}");
     }
-    let p = problem(g, &a.problem)?;
-    let mut runs: Vec<(PlannerKind, Trajectory)> = Vec::new();
+    let mut runs: Vec<(Planner, Trajectory)> = Vec::new();
     let mut skipped = Vec::new();
-    for &kind in &a.planners {
+    let files =
+        a.trajectory.iter().map(|f| super::plan::load_trajectory(g, f)).collect::<Result<Vec<_>>>()?;
+    let p = match files.first() {
+        Some(f) => f.problem(),
+        None => problem(g, &a.problem)?,
+    };
+    for f in &files {
+        if runs.iter().any(|(k, _)| *k == f.planner) {
+            skipped
+                .push(json!({ "planner": f.planner.name(), "reason": "a second file of the same planner" }));
+        } else {
+            runs.push((f.planner, f.trajectory()));
+        }
+    }
+    let planners: &[Planner] = if files.is_empty() { &a.planners } else { &[] };
+    for &kind in planners {
         if runs.iter().any(|(k, _)| *k == kind) {
             continue;
         }
-        match planning::run(m, kind, &p, a.seed, NetworkChoice::Shipped, &RunControl::default()) {
+        match plan(
+            m,
+            kind,
+            &p,
+            &PlannerSettings::seeded(a.seed),
+            NetworkChoice::Shipped,
+            &RunControl::default(),
+        ) {
             Ok(o) if !o.trajectory.is_empty() => runs.push((kind, o.trajectory)),
             Ok(_) => skipped.push(json!({ "planner": kind.name(), "reason": "empty trajectory" })),
             Err(e) if kind.policy().is_some() => {
                 skipped.push(json!({ "planner": kind.name(), "reason": format!("{e:#}") }))
             }
-            Err(e) => return Err(e.context(format!("planner {}", kind.name()))),
+            Err(e) => return Err(anyhow::Error::new(e).context(format!("planner {}", kind.name()))),
         }
     }
     if runs.is_empty() {

@@ -5,13 +5,11 @@
 use super::plan::{ProblemArgs, problem, scenario_with_overrides};
 use super::{Globals, print_json};
 use anyhow::{Context, Result, bail};
-use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
-use craneplan::model::Data;
+use craneplan::collision::CollisionChecker;
 use craneplan::planners::RunControl;
 use craneplan::planners::goals::GoalSampler;
 use craneplan::planners::validation::Validation;
-use craneplan_app::export::Metrics;
-use craneplan_app::planning::{self, NetworkChoice, PlanOutcome, PlannerKind, Problem};
+use craneplan::planning::{NetworkChoice, PlanOutcome, Planner, PlannerSettings, Problem, plan};
 use craneplan_app::record::{self, Run};
 use serde_json::json;
 use std::path::PathBuf;
@@ -23,8 +21,12 @@ pub struct RecordArgs {
     problem: ProblemArgs,
     /// Planners to record, comma-separated. A network without a shipped net for the
     /// scenario (and no --via-point-model / --control-model) is skipped with a note.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "vpsto,ilqr,vpsto-net,oc-net")]
-    planners: Vec<PlannerKind>,
+    #[arg(long, value_parser = super::args::planner_parser(), value_delimiter = ',', default_value = "vpsto,ilqr,vpsto-net,oc-net")]
+    planners: Vec<Planner>,
+    /// Record trajectory files planned elsewhere instead of planning (`--trajectory FILE`
+    /// once per file; all of one scenario): each file is one run, named by its planner.
+    #[arg(long, value_name = "FILE", conflicts_with = "goals")]
+    trajectory: Vec<PathBuf>,
     /// Record a batch instead: this many goals sampled in the scenario's work area (seeded
     /// by --seed; the goal options are then not used).
     #[arg(long, value_name = "N")]
@@ -48,16 +50,50 @@ const MAX_GOALS: usize = 200;
 
 struct Recorded {
     name: String,
-    kind: PlannerKind,
+    kind: Planner,
     goal: usize,
     problem: Problem,
     outcome: PlanOutcome,
     validation: Validation,
 }
 
+/// `--trajectory`: the files as recorded runs.
+fn recorded_files(g: &Globals, paths: &[PathBuf]) -> Result<Vec<Recorded>> {
+    let mut recorded: Vec<Recorded> = Vec::new();
+    for (k, path) in paths.iter().enumerate() {
+        let f = super::plan::load_trajectory(g, path)?;
+        if let Some(first) = recorded.first()
+            && first.problem.scenario != f.scenario
+        {
+            bail!(
+                "--trajectory {}: another scenario than {} ('{}')",
+                path.display(),
+                paths[0].display(),
+                first.problem.scenario.name
+            );
+        }
+        let base = f.planner.name();
+        let taken = recorded.iter().filter(|r| r.kind == f.planner).count();
+        let name = if taken == 0 { base.to_string() } else { format!("{base}-{}", taken + 1) };
+        recorded.push(Recorded {
+            name,
+            kind: f.planner,
+            goal: k,
+            problem: f.problem(),
+            outcome: f.outcome(),
+            validation: f.validation,
+        });
+    }
+    Ok(recorded)
+}
+
 pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
     let m = &g.model;
-    let mut planners: Vec<PlannerKind> = Vec::new();
+    if !a.trajectory.is_empty() {
+        let recorded = recorded_files(g, &a.trajectory)?;
+        return write_recording(g, a, &recorded, Vec::new());
+    }
+    let mut planners: Vec<Planner> = Vec::new();
     for p in &a.planners {
         if !planners.contains(p) {
             planners.push(*p);
@@ -72,33 +108,30 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
         Some(n) if n > MAX_GOALS => bail!("--goals: at most {MAX_GOALS} per recording, got {n}"),
         Some(n) => {
             let scenario = scenario_with_overrides(g, &a.problem)?;
-            let scene = scenario.scene();
-            let start_qa = scenario.start_qa_or_default(m);
-            let mut sampler = GoalSampler::new(m, &scene, a.seed);
-            let mut data = Data::new(m);
+            let mut sampler = GoalSampler::new(m, &scenario.scene(), a.seed);
             (0..n)
                 .map(|_| -> Result<Problem> {
                     let goal_qa = sampler.sample().context("sampling goals")?;
-                    forward_kinematics(m, &mut data, &hanging_configuration(m, &goal_qa));
-                    let goal_gripper = gripper_position(m, &data);
-                    Ok(Problem { scenario: scenario.clone(), start_qa, goal_qa, goal_gripper })
+                    Ok(Problem::new(m, scenario.clone(), None, goal_qa)?)
                 })
                 .collect::<Result<_>>()?
         }
     };
     let scenario = problems[0].scenario.clone();
+    let mut checker = CollisionChecker::new(m, &scenario.scene());
+    let settings = PlannerSettings::seeded(a.seed);
     let mut recorded = Vec::new();
     let mut skipped = Vec::new();
     for (k, p) in problems.iter().enumerate() {
         for &kind in &planners {
             let network = match kind {
-                PlannerKind::VpstoNet => a.via_point_model.as_deref(),
-                PlannerKind::OcNet => a.control_model.as_deref(),
+                Planner::VpstoNet => a.via_point_model.as_deref(),
+                Planner::OcNet => a.control_model.as_deref(),
                 _ => None,
             }
             .map_or(NetworkChoice::Shipped, NetworkChoice::File);
             let shipped = matches!(network, NetworkChoice::Shipped);
-            let outcome = match planning::run(m, kind, p, a.seed, network, &RunControl::default()) {
+            let outcome = match plan(m, kind, p, &settings, network, &RunControl::default()) {
                 Ok(o) => o,
                 // A net not shipped for the scenario is not a failure of the recording.
                 Err(e) if kind.policy().is_some() && shipped => {
@@ -107,13 +140,13 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
                     }
                     continue;
                 }
-                Err(e) => return Err(e.context(format!("planner {}", kind.name()))),
+                Err(e) => return Err(anyhow::Error::new(e).context(format!("planner {}", kind.name()))),
             };
             if outcome.trajectory.is_empty() {
                 skipped.push(json!({ "planner": kind.name(), "goal": k, "reason": "empty trajectory" }));
                 continue;
             }
-            let validation = Metrics::of(m, p, &outcome.trajectory).validation;
+            let validation = outcome.validation(m, p, &mut checker);
             let name = match a.goals {
                 None => kind.name().to_string(),
                 Some(_) => format!("{}-g{:02}", kind.name(), k),
@@ -124,17 +157,21 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
     if recorded.is_empty() {
         bail!("nothing to record: every planner was skipped ({})", serde_json::Value::from(skipped));
     }
-    let runs: Vec<Run> = recorded
-        .iter()
-        .map(|r| Run {
-            name: &r.name,
-            trajectory: &r.outcome.trajectory,
-            goal_qa: Some(&r.problem.goal_qa),
-            validation: Some(&r.validation),
-            settings: Some(&r.outcome.settings),
-        })
-        .collect();
-    let summary = record::save(m, &scenario, &runs, &a.out)?;
+    write_recording(g, a, &recorded, skipped)
+}
+
+/// Write the recording of `recorded` and report it.
+fn write_recording(
+    g: &Globals,
+    a: &RecordArgs,
+    recorded: &[Recorded],
+    skipped: Vec<serde_json::Value>,
+) -> Result<ExitCode> {
+    let m = &g.model;
+    let scenario = &recorded[0].problem.scenario;
+    let runs: Vec<Run> =
+        recorded.iter().map(|r| Run::of(&r.name, &r.problem, &r.outcome, &r.validation)).collect();
+    let summary = record::save(m, scenario, &runs, &a.out)?;
     let doc = json!({
         "out": a.out.display().to_string(),
         "scenario": scenario.name,
@@ -150,7 +187,7 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
     if g.json {
         return print_json(&doc);
     }
-    for r in &recorded {
+    for r in recorded {
         println!(
             "{}: {:.2} s, {} samples, {}",
             r.name,

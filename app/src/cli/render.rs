@@ -7,7 +7,7 @@ use super::plan::{ProblemArgs, optional_problem};
 use super::print_json;
 use anyhow::{Context, Result, bail};
 use craneplan::kinematics::hanging_configuration;
-use craneplan_app::planning::PlannerKind;
+use craneplan::planning::Planner;
 use craneplan_app::render::offscreen::{Offscreen, encode_png};
 use craneplan_app::render::scene::{self, PATH_COLORS, gripper_path};
 use craneplan_app::render::{Camera, Path, SceneSpec, ViewPreset};
@@ -19,9 +19,13 @@ use std::process::ExitCode;
 pub struct RenderArgs {
     #[command(flatten)]
     problem: ProblemArgs,
-    /// Plan with this expert planner and draw the gripper path.
-    #[arg(long, value_enum)]
-    planner: Option<PlannerKind>,
+    /// Plan with this planner and draw the gripper path.
+    #[arg(long, value_parser = super::args::planner_parser())]
+    planner: Option<Planner>,
+    /// Draw a trajectory file planned elsewhere (`craneplan plan --out`, an export): its
+    /// scenario, goal and gripper path; the scenario and goal options are not used.
+    #[arg(long, value_name = "FILE", conflicts_with = "planner")]
+    trajectory: Option<PathBuf>,
     /// Random seed of the planner.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -64,20 +68,30 @@ pub fn render(g: &Globals, a: &RenderArgs) -> Result<ExitCode> {
         bail!("--frames: at least 1");
     }
     let m = &g.model;
-    let (scenario, problem) = optional_problem(g, &a.problem)?;
+    let file = a.trajectory.as_deref().map(|f| super::plan::load_trajectory(g, f)).transpose()?;
+    let (scenario, problem) = match &file {
+        Some(f) => (f.scenario.clone(), Some(f.problem())),
+        None => optional_problem(g, &a.problem)?,
+    };
     if a.planner.is_some() && problem.is_none() {
         bail!("--planner needs a goal: give --goal q1,q2,q3,q4,q7 or --goal-xyz X,Y,Z");
     }
-    let start_q = hanging_configuration(m, &scenario.start_qa_or_default(m));
+    let start_qa = problem.as_ref().map_or_else(|| scenario.start_qa_or_default(m), |p| p.start_qa);
+    let start_q = hanging_configuration(m, &start_qa);
     let mut paths = Vec::new();
     let mut plan_summary = None;
-    if let (Some(kind), Some(p)) = (a.planner, &problem) {
-        let outcome = super::planners::run(g, kind, p, a.seed, None)?;
+    let outcome = match (a.planner, &problem, &file) {
+        (_, _, Some(f)) => Some(f.outcome()),
+        (Some(kind), Some(p), None) => Some(super::planners::run(g, kind, p, a.seed, None)?),
+        _ => None,
+    };
+    if let Some(outcome) = outcome {
+        let kind = outcome.planner;
         let color = PATH_COLORS[kind as usize];
         paths.push(Path { points: gripper_path(m, &outcome.trajectory.q), color });
         plan_summary = Some(json!({
             "planner": kind.name(), "duration": outcome.trajectory.duration(),
-            "compute_time_s": outcome.compute_time_s, "stop_reason": outcome.stop.key,
+            "compute_time_s": outcome.compute_time_s, "stop_reason": outcome.stop.kind.key(),
         }));
     }
     let spec = SceneSpec {

@@ -11,17 +11,27 @@ use std::sync::Arc;
 #[derive(Debug)]
 pub struct Workbench {
     pub state: State,
+    /// The Review section's recording path and zenoh publisher (native only).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub review: super::review::Review,
     mesh: Option<(u64, Arc<SceneMesh>)>,
 }
 
 impl Workbench {
     pub fn new(model: Arc<Model>) -> Workbench {
-        Workbench { state: State::new(model), mesh: None }
+        Workbench {
+            state: State::new(model),
+            #[cfg(not(target_arch = "wasm32"))]
+            review: Default::default(),
+            mesh: None,
+        }
     }
 
     /// The whole UI (used by the window and by the tests' harness).
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.state.poll_job();
+        #[cfg(not(target_arch = "wasm32"))]
+        self.review.update(ui.ctx(), &self.state);
         let end = self.state.playback_end();
         let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
         if self.state.timeline.advance(dt, end) {
@@ -55,7 +65,7 @@ impl Workbench {
                 #[cfg(not(target_arch = "wasm32"))]
                 {
                     ui.separator();
-                    panels::review::show(ui, &mut self.state);
+                    panels::review::show(ui, &self.state, &mut self.review);
                 }
             });
         });

@@ -2,12 +2,12 @@
 //! ([`RunControl`]): Cancel stops the planner within one CMA-ES generation or MPC step,
 //! and the UI stops waiting at once (a late result is dropped).
 
-use super::state::{PlanResult, Planner};
-use crate::export::Metrics;
-use crate::planning::{self, NetworkChoice, Problem};
+use super::result::{PlanResult, Planner};
 use crate::render::scene::gripper_path;
 use craneplan::Model;
+use craneplan::collision::CollisionChecker;
 use craneplan::planners::RunControl;
+use craneplan::planning::{NetworkChoice, PlannerSettings, Problem, plan};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
@@ -101,12 +101,14 @@ impl Job {
 /// validated densely on the worker.
 pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
-    let outcome = planning::run(m, r.planner, &r.problem, 1, NetworkChoice::Shipped, control)
-        .map_err(|e| format!("{e:#}"))?;
+    let outcome =
+        plan(m, r.planner, &r.problem, &PlannerSettings::seeded(1), NetworkChoice::Shipped, control)
+            .map_err(|e| e.to_string())?;
     if outcome.trajectory.is_empty() {
-        return Err(format!("no trajectory ({}: {})", outcome.stop.key, outcome.stop.detail));
+        return Err(format!("no trajectory ({})", outcome.stop));
     }
-    let metrics = Some(Metrics::of(m, &r.problem, &outcome.trajectory));
+    let mut checker = CollisionChecker::new(m, &r.problem.scenario.scene());
+    let metrics = Some(outcome.metrics(m, &r.problem, &mut checker));
     Ok(PlanResult {
         planner: r.planner,
         path: gripper_path(m, &outcome.trajectory.q),

@@ -4,6 +4,9 @@ pub mod app;
 pub mod jobs;
 pub mod panels;
 pub mod playback;
+pub mod result;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod review;
 pub mod state;
 pub mod viewport;
 

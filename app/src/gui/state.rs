@@ -3,9 +3,8 @@
 
 use super::jobs::{Job, PlanRequest};
 use super::playback::Timeline;
-use crate::export::Metrics;
-use crate::planning::{self, NetworkChoice, PlanOutcome, Problem};
-use crate::render::scene::{PATH_COLORS, gripper_path};
+pub use super::result::{PlanResult, Planner, crane_color, egui_color, format_seconds, planner_color};
+use crate::render::scene::gripper_path;
 use crate::render::{Camera, Path, SceneSpec, ViewPreset};
 use craneplan::Model;
 use craneplan::collision::CollisionChecker;
@@ -16,37 +15,14 @@ use craneplan::learning::network::Network;
 use craneplan::learning::policy::{ControlPolicy, ViaPointPolicy};
 use craneplan::model::{ActuatedVector, Data};
 use craneplan::planners::RunControl;
-use craneplan::planners::goals::check_goal;
+use craneplan::planning::{
+    Metrics, NetworkChoice, PlannerSettings, Problem, ProblemError, network_for, plan,
+};
 use craneplan::scene::{
     Obstacles, Scenario, TREE_AREA_X, TREE_AREA_Y, WALL_HEIGHT_RANGE, WALL_TRAINING_HEIGHTS,
 };
 use nalgebra::Vector3;
 use std::sync::Arc;
-
-/// The planners the workbench offers (one enum for CLI and GUI).
-pub use crate::planning::PlannerKind as Planner;
-
-/// Colour of a planner's gripper path in the 3D view (linear RGB).
-pub fn planner_color(planner: Planner) -> [f32; 3] {
-    PATH_COLORS[planner as usize % PATH_COLORS.len()]
-}
-
-/// Colour of a planner's crane during playback (linear RGB): the experts grey, the
-/// networks dark, as in the thesis' figures.
-pub fn crane_color(planner: Planner) -> [f32; 3] {
-    match planner {
-        Planner::Vpsto => [0.42, 0.42, 0.43],
-        Planner::Ilqr => [0.22, 0.22, 0.23],
-        Planner::VpstoNet => [0.035, 0.035, 0.04],
-        Planner::OcNet => [0.02, 0.045, 0.06],
-    }
-}
-
-/// A linear-RGB colour as egui's sRGB colour.
-pub fn egui_color([r, g, b]: [f32; 3]) -> egui::Color32 {
-    let enc = |c: f32| (c.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0).round() as u8;
-    egui::Color32::from_rgb(enc(r), enc(g), enc(b))
-}
 
 /// How the goal was given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,58 +49,6 @@ pub struct Goal {
     pub problem: Option<String>,
 }
 
-/// A finished plan: what was asked, what the planner gave, how good it is.
-#[derive(Clone, Debug)]
-pub struct PlanResult {
-    pub planner: Planner,
-    pub problem: Problem,
-    pub outcome: PlanOutcome,
-    /// Dense validation and remaining energy; `None` until computed (the networks'
-    /// results get theirs when the user stops dragging: validation takes ≈ 17 ms).
-    pub metrics: Option<Metrics>,
-    /// Gripper points along the trajectory, world, m.
-    pub path: Vec<Vector3<f64>>,
-    /// [`State::problem_revision`] this was planned for; older = stale.
-    pub problem_revision: u64,
-    /// Name of the network used (networks only), e.g. `shipped:via-point-wall.safetensors`.
-    pub network: Option<String>,
-}
-
-impl PlanResult {
-    /// One line: duration, compute time, validation verdict.
-    pub fn summary(&self) -> String {
-        let o = &self.outcome;
-        let verdict = match &self.metrics {
-            Some(m) if m.validation.collision_free => {
-                format!("collision-free, goal error {:.3} m", m.validation.goal_error)
-            }
-            Some(m) => format!("IN COLLISION (depth {:.3} m)", -m.validation.min_clearance),
-            None => "validating...".into(),
-        };
-        format!(
-            "{:.2} s motion in {}, {verdict}, stopped: {}",
-            o.trajectory.duration(),
-            format_seconds(o.compute_time_s),
-            o.stop.key
-        )
-    }
-}
-
-/// A compute time for people: µs, ms or s.
-pub fn format_seconds(s: f64) -> String {
-    if s <= 0.0 {
-        // Browsers coarsen their clock (`performance.now()`, 0.1 ms without cross-origin
-        // isolation): a network plan there reads as 0.
-        "< 0.1 ms".into()
-    } else if s < 1e-3 {
-        format!("{:.0} µs", s * 1e6)
-    } else if s < 1.0 {
-        format!("{:.1} ms", s * 1e3)
-    } else {
-        format!("{s:.2} s")
-    }
-}
-
 /// A network the user loaded from a file, for one policy.
 #[derive(Clone, Debug)]
 pub struct LoadedNetwork {
@@ -142,13 +66,45 @@ pub enum Drag {
     GoalHeight,
 }
 
+/// The paths typed in the Files section.
+#[derive(Clone, Debug)]
+pub struct FilePaths {
+    pub scenario: String,
+    /// Export base name: `BASE-PLANNER.json` / `.csv`.
+    pub export: String,
+    pub network: String,
+    pub screenshot: String,
+    /// A trajectory file to show (from `craneplan plan --out`, or an export).
+    pub trajectory: String,
+    /// Last outcome, shown under the buttons (error in red).
+    pub message: Option<(String, bool)>,
+}
+
+impl Default for FilePaths {
+    fn default() -> Self {
+        FilePaths {
+            scenario: "scenario.toml".into(),
+            export: "trajectory".into(),
+            network: "model.safetensors".into(),
+            screenshot: "workbench.png".into(),
+            trajectory: "trajectory-vpsto.json".into(),
+            message: None,
+        }
+    }
+}
+
 #[derive(Debug)]
 pub struct State {
     pub model: Arc<Model>,
-    /// Built-in scenario the obstacles came from (`none`, `wall`, `trees`).
-    pub scenario: String,
-    pub obstacles: Obstacles,
-    pub start_qa: ActuatedVector,
+    /// The scenario being edited: its name (the built-in or file it came from), its start
+    /// (always set) and its obstacles. The goal lives in [`State::goal`]; edit the
+    /// obstacles through the setters, which keep the checker and the problem current.
+    scenario: Scenario,
+    /// Collision checker of the scenario's scene, rebuilt once per obstacle edit and
+    /// shared by the goal check, the network runs and the validations.
+    checker: CollisionChecker,
+    /// The planning problem of the scenario and goal, when both are valid.
+    problem: Option<Problem>,
     pub goal: Goal,
     /// Why the obstacles are invalid (e.g. a tree on the truck), with the tree concerned.
     pub scene_problem: Option<(String, Option<usize>)>,
@@ -168,7 +124,7 @@ pub struct State {
     pub network_problem: [Option<String>; 2],
     pub timeline: Timeline,
     /// Paths typed in the Files section.
-    pub files: super::panels::files::FilePaths,
+    pub files: FilePaths,
     pub job: Option<Job>,
     pub drag: Option<Drag>,
     /// Where the 3D view was drawn last frame, egui points.
@@ -182,12 +138,18 @@ pub struct State {
 impl State {
     /// The shipped defaults: the `wall` scenario and a goal beyond the wall.
     pub fn new(model: Arc<Model>) -> State {
-        let start_qa = model.start_qa;
+        let scenario = Scenario {
+            name: String::new(),
+            start_qa: Some(model.start_qa.into()),
+            goal_qa: None,
+            obstacles: Obstacles::None,
+        };
+        let checker = CollisionChecker::new(&model, &scenario.scene());
         let mut s = State {
             model,
-            scenario: String::new(),
-            obstacles: Obstacles::None,
-            start_qa,
+            scenario,
+            checker,
+            problem: None,
             goal: Goal {
                 input: GoalInput::Position,
                 target: Vector3::new(2.5, 5.0, 1.0),
@@ -216,20 +178,31 @@ impl State {
         s
     }
 
+    /// The scenario as it is now (start set, goal not: see [`State::goal`]).
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    pub fn obstacles(&self) -> &Obstacles {
+        &self.scenario.obstacles
+    }
+
+    /// Start, actuated joints `[q1 q2 q3 q4 q7]`.
+    pub fn start_qa(&self) -> ActuatedVector {
+        self.scenario.start_qa_or_default(&self.model)
+    }
+
     pub fn load_builtin(&mut self, name: &str) {
         match Scenario::builtin(name) {
             Ok(sc) => {
-                self.scenario = name.to_string();
-                self.start_qa = sc.start_qa_or_default(&self.model);
-                self.obstacles = sc.obstacles;
-                if let Some(g) = sc.goal_qa {
-                    self.set_goal_joints(ActuatedVector::from(g));
-                }
                 self.status = format!("scenario '{name}' loaded");
+                self.adopt(sc);
             }
-            Err(e) => self.status = e.to_string(),
+            Err(e) => {
+                self.status = e.to_string();
+                self.obstacles_changed();
+            }
         }
-        self.obstacles_changed();
         // A gripper-position goal not solved yet (the shipped defaults): solve it now, so
         // that the workbench opens with its ghost crane and the planners enabled.
         if self.goal.qa.is_none() && self.goal.problem.is_none() && self.goal.input == GoalInput::Position {
@@ -238,18 +211,21 @@ impl State {
         }
     }
 
-    pub fn scenario(&self) -> Scenario {
-        Scenario {
-            name: self.scenario.clone(),
-            start_qa: Some(self.start_qa.into()),
-            goal_qa: None,
-            obstacles: self.obstacles.clone(),
+    /// Take a loaded scenario's name, start and obstacles (and its goal, if it has one).
+    fn adopt(&mut self, sc: Scenario) {
+        let goal = sc.goal_qa;
+        self.scenario =
+            Scenario { start_qa: Some(sc.start_qa_or_default(&self.model).into()), goal_qa: None, ..sc };
+        self.obstacles_changed();
+        if let Some(g) = goal {
+            self.set_goal_joints(ActuatedVector::from(g));
         }
     }
 
-    /// Re-validate the obstacles and the goal after an edit; old plans no longer apply.
-    pub fn obstacles_changed(&mut self) {
-        self.scene_problem = self.scenario().validate(&self.model).err().map(|e| {
+    /// Re-validate the obstacles and rebuild the checker after an edit, then the goal;
+    /// old plans no longer apply.
+    fn obstacles_changed(&mut self) {
+        self.scene_problem = self.scenario.validate(&self.model).err().map(|e| {
             let tree = e
                 .field()
                 .and_then(|f| f.strip_prefix("obstacles.positions["))
@@ -257,18 +233,19 @@ impl State {
                 .and_then(|i| i.parse().ok());
             (e.to_string(), tree)
         });
+        self.checker = CollisionChecker::new(&self.model, &self.scenario.scene());
         self.check_goal();
     }
 
     pub fn set_wall_height(&mut self, h: f64) {
         let [lo, hi] = WALL_HEIGHT_RANGE;
-        self.obstacles = Obstacles::Wall { height: h.clamp(lo, hi) };
+        self.scenario.obstacles = Obstacles::Wall { height: h.clamp(lo, hi) };
         self.obstacles_changed();
     }
 
     /// Move tree `i` to `(x, y)`, kept inside the tree area.
     pub fn set_tree(&mut self, i: usize, xy: [f64; 2]) {
-        if let Obstacles::Trees { positions } = &mut self.obstacles
+        if let Obstacles::Trees { positions } = &mut self.scenario.obstacles
             && let Some(p) = positions.get_mut(i)
         {
             *p = [xy[0].clamp(TREE_AREA_X[0], TREE_AREA_X[1]), xy[1].clamp(TREE_AREA_Y[0], TREE_AREA_Y[1])];
@@ -281,7 +258,7 @@ impl State {
     pub fn set_goal_target(&mut self, target: Vector3<f64>) {
         self.goal.input = GoalInput::Position;
         self.goal.target = target;
-        match solve_gripper_position(&self.model, &target, self.goal.q7, Some(&self.start_qa)) {
+        match solve_gripper_position(&self.model, &target, self.goal.q7, Some(&self.start_qa())) {
             Ok(sol) => {
                 self.goal.qa = Some(sol.qa);
                 self.check_goal();
@@ -290,6 +267,7 @@ impl State {
                 self.goal.qa = None;
                 self.goal.reached = None;
                 self.goal.problem = Some(format!("unreachable: {e}"));
+                self.problem = None;
                 self.problem_changed();
             }
         }
@@ -306,17 +284,24 @@ impl State {
         }
     }
 
-    /// Limits and collisions of the goal (core's goal check against the current scene);
-    /// the problem changed, so the networks re-run.
-    pub fn check_goal(&mut self) {
+    /// Limits and collisions of the goal and start (core's problem check with the cached
+    /// checker); the problem changed, so the networks re-run.
+    fn check_goal(&mut self) {
+        self.problem = None;
         if let Some(qa) = self.goal.qa {
             let m = &self.model;
             let mut data = Data::new(m);
-            let q = hanging_configuration(m, &qa);
-            forward_kinematics(m, &mut data, &q);
+            forward_kinematics(m, &mut data, &hanging_configuration(m, &qa));
             self.goal.reached = Some(gripper_position(m, &data));
-            let mut checker = CollisionChecker::new(m, &self.scenario().scene());
-            self.goal.problem = check_goal(m, &mut checker, &mut data, &qa).err().map(|e| e.to_string());
+            let start = self.start_qa();
+            match Problem::with_checker(m, self.scenario.clone(), Some(start), qa, &mut self.checker) {
+                Ok(p) => {
+                    self.goal.problem = None;
+                    self.problem = Some(p).filter(|_| self.scene_problem.is_none());
+                }
+                Err(ProblemError::Goal(e)) => self.goal.problem = Some(e.to_string()),
+                Err(e) => self.goal.problem = Some(e.to_string()),
+            }
         }
         self.problem_changed();
     }
@@ -331,14 +316,8 @@ impl State {
     }
 
     /// The current problem, if the goal and the scene are valid.
-    pub fn problem(&self) -> Option<Problem> {
-        let goal_qa = self.goal.qa.filter(|_| self.goal_valid())?;
-        Some(Problem {
-            scenario: self.scenario(),
-            start_qa: self.start_qa,
-            goal_qa,
-            goal_gripper: self.goal.reached.unwrap_or(self.goal.target),
-        })
+    pub fn problem(&self) -> Option<&Problem> {
+        self.problem.as_ref()
     }
 
     pub fn is_stale(&self, r: &PlanResult) -> bool {
@@ -361,10 +340,10 @@ impl State {
     /// one for the obstacle kind.
     pub fn network(&self, policy: Policy) -> Result<(Network, String), String> {
         let slot = policy_slot(policy);
-        let kind = self.obstacles.kind_name();
+        let kind = self.scenario.obstacles.kind_name();
         let choice = match &self.loaded[slot] {
             Some(l) => NetworkChoice::Loaded(&l.network, &l.name),
-            None if crate::models::shipped(policy, kind).is_none() => {
+            None if craneplan::learning::shipped::shipped(policy, kind).is_none() => {
                 return Err(format!(
                     "no {} net shipped for the {kind} scenario yet: load one in Files",
                     policy.name()
@@ -372,7 +351,7 @@ impl State {
             }
             None => NetworkChoice::Shipped,
         };
-        planning::network_for(policy, &self.obstacles, choice).map_err(|e| format!("{e:#}"))
+        network_for(policy, &self.scenario.obstacles, choice).map_err(|e| e.to_string())
     }
 
     /// Re-run both network planners on the current problem, in this frame (via-point net
@@ -395,9 +374,16 @@ impl State {
             }
         };
         self.network_problem[slot] = None;
-        let Some(problem) = self.problem() else { return };
+        let Some(problem) = self.problem.clone() else { return };
         let choice = NetworkChoice::Loaded(&net, &name);
-        match planning::run(&self.model, planner, &problem, 1, choice, &RunControl::default()) {
+        match plan(
+            &self.model,
+            planner,
+            &problem,
+            &PlannerSettings::seeded(1),
+            choice,
+            &RunControl::default(),
+        ) {
             Ok(outcome) if !outcome.trajectory.is_empty() => {
                 self.network_problem[slot] = None;
                 let path = gripper_path(&self.model, &outcome.trajectory.q);
@@ -413,7 +399,7 @@ impl State {
                 self.store_result(r);
             }
             Ok(_) => self.network_problem[slot] = Some("the network gave an empty trajectory".into()),
-            Err(e) => self.network_problem[slot] = Some(format!("{e:#}")),
+            Err(e) => self.network_problem[slot] = Some(e.to_string()),
         }
     }
 
@@ -421,15 +407,31 @@ impl State {
     pub fn update_metrics(&mut self) {
         let m = self.model.clone();
         for r in self.results.iter_mut().filter(|r| r.metrics.is_none()) {
-            r.metrics = Some(Metrics::of(&m, &r.problem, &r.outcome.trajectory));
+            r.metrics = Some(if r.problem_revision == self.problem_revision {
+                r.outcome.metrics(&m, &r.problem, &mut self.checker)
+            } else {
+                // Planned for an older scene: validated against its own.
+                r.outcome.metrics(&m, &r.problem, &mut CollisionChecker::new(&m, &r.problem.scenario.scene()))
+            });
         }
+    }
+
+    /// The metrics of `r` (computed now if the result has none yet).
+    pub fn metrics_of(&self, r: &PlanResult) -> Metrics {
+        r.metrics.unwrap_or_else(|| {
+            r.outcome.metrics(
+                &self.model,
+                &r.problem,
+                &mut CollisionChecker::new(&self.model, &r.problem.scenario.scene()),
+            )
+        })
     }
 
     /// Load a network file for `policy`; it must fit the current scenario (input count)
     /// and the policy (outputs). The error names what does not fit.
     pub fn load_network(&mut self, policy: Policy, path: &std::path::Path) -> Result<String, String> {
         let net = Network::load(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let obstacles = self.scenario().obstacle_parameters().len();
+        let obstacles = self.scenario.obstacle_parameters().len();
         let fits = match policy {
             Policy::ViaPoint => ViaPointPolicy::new(&self.model, net.clone(), obstacles).map(|_| ()),
             Policy::Control => ControlPolicy::new(net.clone(), obstacles).map(|_| ()),
@@ -461,20 +463,43 @@ impl State {
     pub fn open_scenario(&mut self, path: &std::path::Path) -> Result<(), String> {
         let sc = Scenario::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
         sc.validate(&self.model).map_err(|e| format!("{}: {e}", path.display()))?;
-        self.scenario = sc.name.clone();
-        self.start_qa = sc.start_qa_or_default(&self.model);
-        self.obstacles = sc.obstacles;
-        if let Some(g) = sc.goal_qa {
-            self.set_goal_joints(ActuatedVector::from(g));
-        }
-        self.obstacles_changed();
+        self.adopt(sc);
         self.status = format!("opened {}", path.display());
         Ok(())
     }
 
+    /// Show a trajectory file planned elsewhere (`craneplan plan --out`, an export): its
+    /// scenario and goal become the current ones and it is its planner's result.
+    pub fn open_trajectory(&mut self, path: &std::path::Path) -> Result<String, String> {
+        let file = craneplan::planning::TrajectoryFile::load(path).map_err(|e| e.to_string())?;
+        file.scenario.validate(&self.model).map_err(|e| format!("{}: its scenario: {e}", path.display()))?;
+        self.adopt(Scenario { goal_qa: Some(file.goal_qa), ..file.scenario.clone() });
+        let problem = file.problem();
+        let outcome = file.outcome();
+        let network = match &file.settings {
+            craneplan::planning::PlanDetails::ViaPointNet { network, .. }
+            | craneplan::planning::PlanDetails::ControlNet { network, .. } => Some(network.model.clone()),
+            _ => None,
+        };
+        let r = PlanResult {
+            planner: file.planner,
+            path: gripper_path(&self.model, &outcome.trajectory.q),
+            problem,
+            outcome,
+            metrics: Some(file.metrics()),
+            problem_revision: self.problem_revision,
+            network,
+        };
+        let text = format!("{}: {} from {}", file.planner.label(), r.summary(), path.display());
+        self.store_result(r);
+        self.timeline.restart();
+        self.status = text.clone();
+        Ok(text)
+    }
+
     /// Save the current scenario with the goal (as joints) to a TOML file.
     pub fn save_scenario(&mut self, path: &std::path::Path) -> Result<(), String> {
-        let mut sc = self.scenario();
+        let mut sc = self.scenario.clone();
         sc.goal_qa = self.goal.qa.filter(|_| self.goal.problem.is_none()).map(Into::into);
         let text = sc.to_toml_string().map_err(|e| e.to_string())?;
         craneplan::io::write_atomic(path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -488,7 +513,7 @@ impl State {
 
     /// Start a planner on a worker thread (replacing a running one).
     pub fn start_plan(&mut self, planner: Planner, repaint: impl Fn() + Send + 'static) {
-        let Some(problem) = self.problem() else {
+        let Some(problem) = self.problem.clone() else {
             self.status = "no valid goal to plan to".into();
             return;
         };
@@ -537,8 +562,8 @@ impl State {
         let m = &self.model;
         let t = self.timeline.time;
         SceneSpec {
-            obstacles: self.obstacles.clone(),
-            q: hanging_configuration(m, &self.start_qa),
+            obstacles: self.scenario.obstacles.clone(),
+            q: hanging_configuration(m, &self.start_qa()),
             show_crane: self.results.is_empty(),
             cranes: self
                 .results

@@ -102,7 +102,7 @@ fn pick(state: &State, ray: &Ray) -> Drag {
     if ray_point_distance(ray, &Point3::from(goal)) < 0.5 {
         return Drag::GoalHeight;
     }
-    match &state.obstacles {
+    match state.obstacles() {
         Obstacles::Wall { height } => {
             let [cx, cy] = WALL_CENTER_XY;
             let a = Point3::new(cx - WALL_SIZE_XY[0] / 2.0, cy, *height);
@@ -237,7 +237,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State, mesh: Arc<SceneMesh>) {
         warn(at, &format!("goal: {problem}"));
     }
     if let Some((problem, tree)) = &state.scene_problem {
-        let at = match (tree, &state.obstacles) {
+        let at = match (tree, state.obstacles()) {
             (Some(i), Obstacles::Trees { positions }) => {
                 positions.get(*i).and_then(|[x, y]| to_screen(&Vector3::new(*x, *y, TREE_HEIGHT * 0.5)))
             }

@@ -25,6 +25,7 @@ use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_config
 use craneplan::model::{ActuatedVector, Data};
 use craneplan::planners::Trajectory;
 use craneplan::planners::validation::Validation;
+use craneplan::planning::{PlanOutcome, Problem};
 use craneplan::scene::Scenario;
 use geometry::{ShapePose, body_paths, child_joint_origins, crane_shapes, scene_shapes};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -54,7 +55,7 @@ const QD_NAMES: [&str; 7] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
 const U_NAMES: [&str; 5] = ["u1", "u2", "u3", "u4", "u7"];
 
 /// One planner run to record.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Run<'a> {
     /// Entity name of the run (`vpsto`, `oc-net`, `vpsto-g03`, …): letters, digits, `-`, `_`.
     pub name: &'a str,
@@ -63,8 +64,27 @@ pub struct Run<'a> {
     pub goal_qa: Option<&'a ActuatedVector>,
     /// Dense validation of the trajectory, shown as text.
     pub validation: Option<&'a Validation>,
-    /// Planner settings and run facts (the trajectory JSON's `settings`), shown as text.
-    pub settings: Option<&'a serde_json::Value>,
+    /// Planner settings and run facts as pretty JSON (for a planner's outcome: the
+    /// trajectory file's `settings`), shown as text.
+    pub settings: Option<String>,
+}
+
+impl<'a> Run<'a> {
+    /// A planner's outcome for `problem` with its dense validation, as one run.
+    pub fn of(
+        name: &'a str,
+        problem: &'a Problem,
+        outcome: &'a PlanOutcome,
+        validation: &'a Validation,
+    ) -> Self {
+        Run {
+            name,
+            trajectory: &outcome.trajectory,
+            goal_qa: Some(&problem.goal_qa),
+            validation: Some(validation),
+            settings: serde_json::to_string_pretty(&outcome.details).ok(),
+        }
+    }
 }
 
 /// One recording of a file: a scenario and the runs in it.
@@ -128,7 +148,7 @@ pub fn encode(model: &Model, recordings: &[Recording]) -> Result<(Vec<u8>, Summa
         summary.time_points += s.time_points;
         if i == 0 {
             // The blueprint belongs to the application id: one serves every recording.
-            let all: Vec<Run> = recordings.iter().flat_map(|r| r.runs.iter().copied()).collect();
+            let all: Vec<Run> = recordings.iter().flat_map(|r| r.runs.iter().cloned()).collect();
             send_blueprint(&rec, &all)?;
         }
         streams.push((rec, storage));
@@ -360,8 +380,7 @@ fn log_run(rec: &RecordingStream, model: &Model, scenario: &Scenario, run: &Run,
     scalar_column(format!("{plots}/grapple_energy"), energy, &times)?;
 
     // Text.
-    if let Some(settings) = run.settings {
-        let text = serde_json::to_string_pretty(settings).unwrap_or_default();
+    if let Some(text) = &run.settings {
         rec.log_static(
             format!("info/{}/settings", run.name),
             &rerun::TextDocument::from_markdown(format!(

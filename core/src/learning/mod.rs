@@ -15,12 +15,12 @@
 
 pub mod dataset;
 pub mod features;
-pub mod generate;
 pub mod mlp;
 pub mod network;
 pub mod normalize;
 pub mod policy;
 pub mod samples;
+pub mod shipped;
 pub mod tensor_file;
 #[cfg(feature = "train")]
 pub mod train;

@@ -132,7 +132,8 @@ impl ViaPointPolicy {
 }
 
 /// How a control-net rollout ends.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Horizon {
     /// Exactly this many steps (the expert's count, as in the thesis' evaluation).
     Steps(usize),

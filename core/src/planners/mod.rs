@@ -39,7 +39,7 @@ impl RunControl<'_> {
 
     /// The stop reason of a cancelled run.
     pub fn cancelled_reason(detail: String) -> StopReason {
-        StopReason { key: "cancelled", detail }
+        StopReason::new(StopKind::Cancelled, detail)
     }
 }
 
@@ -96,17 +96,131 @@ impl Trajectory {
         (self.q[k] + self.qd[k] * tau + a * (0.5 * tau * tau), self.qd[k] + a * tau)
     }
 
+    /// Normalised grapple energy at the last sample (0 = at rest, 1 = at rest 90° off
+    /// equilibrium; 0 for an empty trajectory).
+    pub fn final_energy(&self, model: &crate::Model) -> f64 {
+        match (self.q.last(), self.qd.last()) {
+            (Some(q), Some(qd)) => {
+                crate::dynamics::grapple_energy(model, &mut crate::Data::new(model), q, qd).normalized
+            }
+            _ => 0.0,
+        }
+    }
+
     /// Acceleration on the interval starting at sample `k`.
     pub fn acceleration(&self, k: usize) -> JointVector {
         (self.qd[k + 1] - self.qd[k]) / self.dt
     }
 }
 
-/// Why a planner stopped (each planner says which of these applies, with detail).
-#[derive(Clone, Debug, PartialEq)]
+/// Why a planner stopped: what kind of stop, and one line for people.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StopReason {
-    /// Short machine-readable key, e.g. `"converged"`, `"iteration_cap"`, `"step_cap"`.
-    pub key: &'static str,
-    /// One line for people.
+    pub kind: StopKind,
+    /// One line for people, e.g. "within tolerance after 212 steps".
     pub detail: String,
+}
+
+impl StopReason {
+    pub fn new(kind: StopKind, detail: impl Into<String>) -> Self {
+        StopReason { kind, detail: detail.into() }
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({})", self.kind.key(), self.detail)
+    }
+}
+
+/// Every way a planner run can end. The serialised names (`key`) are the trajectory
+/// file's `stop_reason` values (docs/TRAJECTORY_FORMAT.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum StopKind {
+    /// Converged by the planner's own criterion (VP-STO: cost stalled with a
+    /// collision-free best; iLQR: constraints and cost within tolerance).
+    #[serde(rename = "converged")]
+    Converged,
+    /// The generation (CMA-ES) or iteration (iLQR) cap was reached.
+    #[serde(rename = "iteration_cap")]
+    IterationCap,
+    /// CMA-ES: function values of recent generations within `tol_fun`.
+    #[serde(rename = "tolfun")]
+    TolFun,
+    /// CMA-ES: the best value stopped improving over the history window.
+    #[serde(rename = "tolfunhist")]
+    TolFunHist,
+    /// CMA-ES: search steps below `tol_x`.
+    #[serde(rename = "tolx")]
+    TolX,
+    /// iLQR: the cap on outer (dual) iterations was reached.
+    #[serde(rename = "outer_cap")]
+    OuterCap,
+    /// iLQR: no step decreased the cost.
+    #[serde(rename = "stalled")]
+    Stalled,
+    /// MPC or control net: the goal tolerance holds.
+    #[serde(rename = "goal_reached")]
+    GoalReached,
+    /// MPC or control net: the step cap was reached without reaching the goal.
+    #[serde(rename = "step_cap")]
+    StepCap,
+    /// Control net: stopped after a given number of steps (the thesis' evaluation).
+    #[serde(rename = "step_count")]
+    StepCount,
+    /// A network's one-shot plan (via-point net).
+    #[serde(rename = "network")]
+    Network,
+    /// The caller cancelled the run; the best result so far is returned.
+    #[serde(rename = "cancelled")]
+    Cancelled,
+}
+
+impl StopKind {
+    pub const ALL: [StopKind; 12] = [
+        StopKind::Converged,
+        StopKind::IterationCap,
+        StopKind::TolFun,
+        StopKind::TolFunHist,
+        StopKind::TolX,
+        StopKind::OuterCap,
+        StopKind::Stalled,
+        StopKind::GoalReached,
+        StopKind::StepCap,
+        StopKind::StepCount,
+        StopKind::Network,
+        StopKind::Cancelled,
+    ];
+
+    /// Machine-readable name, as serialised.
+    pub fn key(self) -> &'static str {
+        match self {
+            StopKind::Converged => "converged",
+            StopKind::IterationCap => "iteration_cap",
+            StopKind::TolFun => "tolfun",
+            StopKind::TolFunHist => "tolfunhist",
+            StopKind::TolX => "tolx",
+            StopKind::OuterCap => "outer_cap",
+            StopKind::Stalled => "stalled",
+            StopKind::GoalReached => "goal_reached",
+            StopKind::StepCap => "step_cap",
+            StopKind::StepCount => "step_count",
+            StopKind::Network => "network",
+            StopKind::Cancelled => "cancelled",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StopKind;
+
+    #[test]
+    fn stop_kind_keys_are_their_serialised_names() {
+        for k in StopKind::ALL {
+            assert_eq!(serde_json::to_string(&k).unwrap(), format!("\"{}\"", k.key()));
+            let back: StopKind = serde_json::from_str(&format!("\"{}\"", k.key())).unwrap();
+            assert_eq!(back, k);
+        }
+    }
 }

@@ -52,7 +52,7 @@ pub struct Scenario {
 
 /// Obstacle kind and its parameters (`kind = "none" | "wall" | "trees"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "lowercase", from = "ObstaclesFile")]
 pub enum Obstacles {
     /// Truck only.
     None,
@@ -61,6 +61,27 @@ pub enum Obstacles {
     /// Two trees at ground positions `[x, y]` (m, world), centres inside
     /// [`TREE_AREA_X`] × [`TREE_AREA_Y`], not overlapping each other nor the truck.
     Trees { positions: Vec<[f64; 2]> },
+}
+
+/// [`Obstacles`] as read from a file. serde ignores `deny_unknown_fields` for the unit
+/// variant of an internally tagged enum, so `kind = "none"` would accept any other key;
+/// the empty struct variant here refuses them like the other kinds.
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+enum ObstaclesFile {
+    None {},
+    Wall { height: f64 },
+    Trees { positions: Vec<[f64; 2]> },
+}
+
+impl From<ObstaclesFile> for Obstacles {
+    fn from(o: ObstaclesFile) -> Self {
+        match o {
+            ObstaclesFile::None {} => Obstacles::None,
+            ObstaclesFile::Wall { height } => Obstacles::Wall { height },
+            ObstaclesFile::Trees { positions } => Obstacles::Trees { positions },
+        }
+    }
 }
 
 impl Obstacles {

@@ -1,39 +1,16 @@
-//! Files: open/save the scenario (TOML), export each result as the `craneplan plan` JSON
-//! and as CSV, load trained networks (a file that does not fit says why), save a
+//! Files: open/save the scenario (TOML), export each result as the `craneplan plan`
+//! trajectory file and as CSV, show a trajectory file planned elsewhere, load trained networks (a file that does not fit says why), save a
 //! screenshot of the 3D view. Paths are typed (no native dialog: works the same under
 //! Xvfb, in the tests and over SSH); each action has a CLI equivalent (README).
 
-use crate::export::{Metrics, trajectory_csv, trajectory_json};
+use crate::export::trajectory_csv;
 use crate::gui::state::State;
 #[cfg(not(target_arch = "wasm32"))]
 use crate::gui::state::policy_slot;
 #[cfg(not(target_arch = "wasm32"))]
 use craneplan::learning::features::Policy;
+use craneplan::planning::TrajectoryFile;
 use std::path::PathBuf;
-
-/// The typed paths.
-#[derive(Clone, Debug)]
-pub struct FilePaths {
-    pub scenario: String,
-    /// Export base name: `BASE-PLANNER.json` / `.csv`.
-    pub export: String,
-    pub network: String,
-    pub screenshot: String,
-    /// Last outcome, shown under the buttons (error in red).
-    pub message: Option<(String, bool)>,
-}
-
-impl Default for FilePaths {
-    fn default() -> Self {
-        FilePaths {
-            scenario: "scenario.toml".into(),
-            export: "trajectory".into(),
-            network: "model.safetensors".into(),
-            screenshot: "workbench.png".into(),
-            message: None,
-        }
-    }
-}
 
 /// Export every current result: `BASE-PLANNER.json` and `BASE-PLANNER.csv`.
 pub fn export_results(state: &mut State, base: &str) -> Result<Vec<PathBuf>, String> {
@@ -43,14 +20,10 @@ pub fn export_results(state: &mut State, base: &str) -> Result<Vec<PathBuf>, Str
     state.update_metrics();
     let mut written = Vec::new();
     for r in &state.results {
-        let metrics =
-            r.metrics.unwrap_or_else(|| Metrics::of(&state.model, &r.problem, &r.outcome.trajectory));
-        let doc = trajectory_json(r.planner.name(), &r.problem, &r.outcome, &metrics);
+        let file = TrajectoryFile::new(&r.problem, &r.outcome, &state.metrics_of(r));
         let json = PathBuf::from(format!("{base}-{}.json", r.planner.name()));
         let csv = json.with_extension("csv");
-        let text = serde_json::to_string(&doc).map_err(|e| e.to_string())?;
-        craneplan::io::write_atomic(&json, text.as_bytes())
-            .map_err(|e| format!("{}: {e}", json.display()))?;
+        file.save(&json).map_err(|e| e.to_string())?;
         craneplan::io::write_atomic(&csv, trajectory_csv(&r.outcome.trajectory).as_bytes())
             .map_err(|e| format!("{}: {e}", csv.display()))?;
         written.extend([json, csv]);
@@ -93,6 +66,16 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
         let ok = !state.results.is_empty();
         if ui.add_enabled(ok, egui::Button::new("Export JSON+CSV")).clicked() {
             outcome = Some(export_results(state, &paths.export).map(|w| format!("wrote {} files", w.len())));
+        }
+    });
+    ui.horizontal(|ui| {
+        field(ui, "trajectory", &mut paths.trajectory);
+        if ui
+            .button("Show")
+            .on_hover_text("a trajectory file from `craneplan plan --out` or an export")
+            .clicked()
+        {
+            outcome = Some(state.open_trajectory(&PathBuf::from(&paths.trajectory)));
         }
     });
     ui.horizontal(|ui| {

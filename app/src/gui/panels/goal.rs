@@ -34,7 +34,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
             ui.small("Click the ground in the view to place it; drag its arrows for the height.");
         }
         GoalInput::Joints => {
-            let mut qa = state.goal.qa.unwrap_or(state.start_qa);
+            let mut qa = state.goal.qa.unwrap_or(state.start_qa());
             let mut changed = false;
             let limits = &state.model.limits;
             for (i, &j) in ACTUATED.iter().enumerate() {

@@ -1,6 +1,6 @@
 //! The results side by side: duration, collision-free, minimum clearance, goal error,
 //! remaining grapple energy, worst limit ratios and compute time — the same numbers as
-//! `craneplan plan --json` (`crate::export::Metrics`).
+//! `craneplan plan --json` (`craneplan::planning::Metrics`).
 
 use crate::gui::state::{PlanResult, State, egui_color, format_seconds, planner_color};
 

@@ -7,12 +7,14 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     ui.heading("Scenario");
     ui.horizontal(|ui| {
         for name in BUILTIN_SCENARIOS {
-            if ui.selectable_label(state.scenario == name, name).clicked() && state.scenario != name {
+            if ui.selectable_label(state.scenario().name == name, name).clicked()
+                && state.scenario().name != name
+            {
                 state.load_builtin(name);
             }
         }
     });
-    match state.obstacles.clone() {
+    match state.obstacles().clone() {
         Obstacles::None => {
             ui.label("Truck only.");
         }

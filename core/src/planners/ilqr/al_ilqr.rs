@@ -16,7 +16,7 @@ use super::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
 use crate::dynamics::{NX, State, state_at_rest, step};
 use crate::kinematics::hanging_configuration;
 use crate::model::{ActuatedVector, Data, Model, NA};
-use crate::planners::StopReason;
+use crate::planners::{StopKind, StopReason};
 use crate::scene::Scene;
 use nalgebra::{SMatrix, SVector};
 
@@ -27,7 +27,7 @@ type Gain = SMatrix<f64, NA, NX>;
 
 /// Diagonal cost weights.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct CostWeights {
     /// Diagonal of `L_xx,k`.
     pub state: State,
@@ -59,7 +59,7 @@ impl Default for CostWeights {
 
 /// Solver settings.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct IlqrSettings {
     /// Horizon N (controls), steps of `model.sampling_time`.
     pub horizon: usize,
@@ -315,7 +315,7 @@ impl<'m> AlIlqr<'m> {
             let violation = self.max_violation();
             if violation <= s.constraint_tolerance && (inner_done || failed) {
                 break StopReason {
-                    key: "converged",
+                    kind: StopKind::Converged,
                     detail: format!(
                         "max violation {violation:.2e} after {iterations} iterations, {outer} outer"
                     ),
@@ -323,19 +323,19 @@ impl<'m> AlIlqr<'m> {
             }
             if iterations >= max_iterations {
                 break StopReason {
-                    key: "iteration_cap",
+                    kind: StopKind::IterationCap,
                     detail: format!("{iterations} iterations, max violation {violation:.2e}"),
                 };
             }
             if outer >= max_outer {
                 break StopReason {
-                    key: "outer_cap",
+                    kind: StopKind::OuterCap,
                     detail: format!("{outer} outer iterations, max violation {violation:.2e}"),
                 };
             }
             if failed && violation > s.constraint_tolerance && self.mu_max() >= s.penalty_max {
                 break StopReason {
-                    key: "stalled",
+                    kind: StopKind::Stalled,
                     detail: format!("no descent at maximal penalty, max violation {violation:.2e}"),
                 };
             }

@@ -54,7 +54,7 @@ impl ConstraintRow {
 
 /// Margins of the constraints (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct ConstraintSettings {
     /// Required clearance to every obstacle but the truck's boxes, m.
     pub collision_margin: f64,

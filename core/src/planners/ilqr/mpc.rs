@@ -15,13 +15,13 @@ use super::guess::lift_swing_guess;
 use crate::dynamics::{State, grapple_energy, split_state, state_at_rest, step};
 use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
 use crate::model::{ActuatedVector, Data, Model, NA};
-use crate::planners::{RunControl, StopReason, Trajectory};
+use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::scene::Scene;
 use web_time::Instant;
 
 /// When the MPC counts the goal as reached.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct GoalTolerance {
     /// max |q_i − q_goal,i| over all 7 joints (q5, q6 against their hanging values), rad/m.
     pub position: f64,
@@ -90,7 +90,7 @@ impl Default for GoalTolerance {
 
 /// MPC settings.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct MpcSettings {
     pub ilqr: IlqrSettings,
     pub tolerance: GoalTolerance,
@@ -178,7 +178,7 @@ pub fn plan_mpc_from(
 }
 
 /// [`plan_mpc_from`] with a cancel flag (polled every step; a cancelled run returns the
-/// steps applied so far, `stop.key = "cancelled"`) and progress (steps / step cap).
+/// steps applied so far, `stop.kind = StopKind::Cancelled`) and progress (steps / step cap).
 pub fn plan_mpc_with(
     model: &Model,
     scene: &Scene,
@@ -285,10 +285,10 @@ pub fn plan_mpc_with(
     let stop = if cancelled {
         RunControl::cancelled_reason(format!("cancelled after {steps} steps"))
     } else if success {
-        StopReason { key: "goal_reached", detail: format!("within tolerance after {steps} steps") }
+        StopReason { kind: StopKind::GoalReached, detail: format!("within tolerance after {steps} steps") }
     } else {
         StopReason {
-            key: "step_cap",
+            kind: StopKind::StepCap,
             detail: format!(
                 "{steps} steps: position error {:.3e}, velocity {:.3e}, energy {:.3e}, gripper {:.3} m",
                 m.position, m.velocity, m.energy, m.gripper

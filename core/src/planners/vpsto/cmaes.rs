@@ -16,7 +16,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
 use super::products::lower_times;
-use crate::planners::StopReason;
+use crate::planners::{StopKind, StopReason};
 use nalgebra::{DMatrix, DMatrixViewMut, DVectorView};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -442,7 +442,7 @@ impl Cmaes {
         let n = self.n;
         if self.generation >= self.options.max_iterations {
             return Some(StopReason {
-                key: "iteration_cap",
+                kind: StopKind::IterationCap,
                 detail: format!("reached the cap of {} generations", self.options.max_iterations),
             });
         }
@@ -453,7 +453,7 @@ impl Cmaes {
             let hi = recent.iter().chain(&self.last_values).copied().fold(f64::NEG_INFINITY, f64::max);
             if hi - lo < self.options.tol_fun {
                 return Some(StopReason {
-                    key: "tolfun",
+                    kind: StopKind::TolFun,
                     detail: format!(
                         "function values of the last {hist} generations within {:.1e} after {} generations",
                         self.options.tol_fun, self.generation
@@ -468,7 +468,7 @@ impl Cmaes {
             let gain = h[h.len() - 1 - hist] - h[h.len() - 1];
             if gain < tol {
                 return Some(StopReason {
-                    key: "tolfunhist",
+                    kind: StopKind::TolFunHist,
                     detail: format!(
                         "best value improved by {gain:.1e} < {tol:.1e} over the last {hist} generations (after {})",
                         self.generation
@@ -481,7 +481,7 @@ impl Cmaes {
                 .all(|i| self.sigma * self.pc[i].abs().max(self.c[i * n + i].sqrt()) < self.options.tol_x)
         {
             return Some(StopReason {
-                key: "tolx",
+                kind: StopKind::TolX,
                 detail: format!(
                     "search steps below {:.1e} after {} generations",
                     self.options.tol_x, self.generation

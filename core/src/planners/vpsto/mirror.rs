@@ -1,4 +1,4 @@
-//! The public reference VP-STO's benchmark problem (issue 3), shared by the test and the
+//! The public reference VP-STO's benchmark problem, shared by the test and the
 //! benchmark that compare against it: a 5-DoF point robot from q0 = 0 to qT = 1 (all
 //! joints) with zero boundary velocities, velocity limits [1, 1, 1, 0.8, 0.8], acceleration
 //! limits [4, 4, 4, 6, 6], an axis-aligned box obstacle centred at 0.5 (every joint) with

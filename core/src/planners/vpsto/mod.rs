@@ -21,7 +21,7 @@ mod products;
 use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
 use crate::planners::validation::{Validation, validate};
-use crate::planners::{RunControl, StopReason, Trajectory};
+use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, MinAccelerationPrior, Spline, SplineBasis, crane_trajectory};
 use cmaes::{Cmaes, CmaesOptions};
 use nalgebra::DMatrix;
@@ -667,7 +667,7 @@ fn eval_population<F: Fn(&Rollouts, &mut [f64]) + Sync>(
 
 /// Settings of the crane planner (defaults: thesis Table 4.2).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct VpstoSettings {
     /// Joints D (the 5 actuated ones; fixed).
     pub dof: usize,
@@ -796,7 +796,7 @@ pub fn plan(
 }
 
 /// [`plan`] with a cancel flag (polled every generation: the best plan so far is
-/// returned with `stop.key = "cancelled"`) and progress (generations done over the
+/// returned with `stop.kind = StopKind::Cancelled`) and progress (generations done over the
 /// generation budget of one search with its refinements).
 pub fn plan_with(
     model: &Model,
@@ -1039,7 +1039,7 @@ fn search(
             && is_penalty_free(space, es.best().0, model, checker, hanging)
         {
             break StopReason {
-                key: "converged",
+                kind: StopKind::Converged,
                 detail: format!(
                     "best duration improved by < {:.0e} s over {} generations (after {n})",
                     settings.tol_cost, settings.stall_iterations

@@ -223,7 +223,7 @@ mod tests {
         }
     }
 
-    /// `σ L Z` with L lower triangular: nalgebra's `gemm` bits (what `ask` computed before),
+    /// `σ L Z` with L lower triangular: nalgebra's `gemm` bits (the full product `ask` could use),
     /// for sizes with and without partial row blocks and candidate groups, sizes nalgebra
     /// keeps to itself, and the plain sum of the non-zero terms to rounding.
     #[test]

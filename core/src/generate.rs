@@ -6,15 +6,15 @@
 //! Work split: shard `i` belongs to worker `i mod N` of `--shard I/N`, so many machines
 //! (a Slurm job array, a Kubernetes Indexed Job) can fill one directory together.
 
-use super::dataset::{DatasetDir, DatasetError, DatasetSpec, Expert, Record, ShardData};
-use super::features::{control_input, via_point_input, via_point_target};
 use crate::collision::CollisionChecker;
 use crate::dynamics::join_state;
 use crate::kinematics::hanging_configuration;
+use crate::learning::dataset::{DatasetDir, DatasetError, DatasetSpec, Expert, Record, ShardData};
+use crate::learning::features::{control_input, via_point_input, via_point_target};
 use crate::model::Model;
-use crate::planners::ilqr::{MpcSettings, plan_mpc};
-use crate::planners::validation::{Validation, validate};
-use crate::planners::vpsto::{VpstoSettings, plan};
+use crate::planners::RunControl;
+use crate::planners::validation::Validation;
+use crate::planning::{NetworkChoice, PlanDetails, Planner, PlannerSettings, Problem, plan};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -47,46 +47,24 @@ impl ShardAssignment {
     }
 }
 
-/// Expert settings used for data generation (fixed per code version; recorded in every
-/// shard).
-#[derive(Clone, Debug)]
-pub struct ExpertSettings {
-    pub vpsto: VpstoSettings,
-    pub mpc: MpcSettings,
-}
-
-impl Default for ExpertSettings {
-    fn default() -> Self {
-        // Problems run in parallel; each VP-STO search costs its population sequentially.
-        ExpertSettings {
-            vpsto: VpstoSettings { parallel: false, ..VpstoSettings::default() },
-            mpc: MpcSettings::default(),
-        }
+/// The planner that is a data set's expert.
+pub fn expert_planner(expert: Expert) -> Planner {
+    match expert {
+        Expert::Vpsto => Planner::Vpsto,
+        Expert::Ilqr => Planner::Ilqr,
     }
 }
 
-impl ExpertSettings {
-    /// The VP-STO settings with the clearance of `spec`.
-    fn vpsto_for(&self, spec: &DatasetSpec) -> VpstoSettings {
-        VpstoSettings { clearance: spec.vpsto_clearance, ..self.vpsto.clone() }
+/// The settings of `spec`'s expert as recorded in every shard (`expert_settings`, JSON):
+/// problem `k` runs them with VP-STO seeded by `spec.expert_seed(k)`
+/// ([`PlannerSettings::for_problem`]).
+fn describe(spec: &DatasetSpec) -> String {
+    let s = PlannerSettings::for_dataset(spec);
+    match spec.expert {
+        Expert::Vpsto => serde_json::to_string(&s.vpsto),
+        Expert::Ilqr => serde_json::to_string(&s.mpc),
     }
-
-    /// The MPC settings with the truck clearance of `spec`.
-    fn mpc_for(&self, spec: &DatasetSpec) -> MpcSettings {
-        let mut mpc = self.mpc;
-        mpc.ilqr.constraints.truck_margin = spec.ilqr_truck_clearance;
-        mpc
-    }
-
-    /// The settings the expert of `spec` runs with, as recorded in every shard.
-    fn describe(&self, spec: &DatasetSpec) -> String {
-        match spec.expert {
-            Expert::Vpsto => {
-                format!("{:?}", self.vpsto_for(spec))
-            }
-            Expert::Ilqr => format!("{:?}", self.mpc_for(spec)),
-        }
-    }
+    .expect("settings serialise")
 }
 
 /// Does a validated expert trajectory count as a success (collision-free, within every
@@ -99,41 +77,40 @@ pub fn expert_succeeded(v: &Validation) -> bool {
         && v.max_acceleration_ratio <= 1.0 + ROUNDING
 }
 
-/// Run the expert of `spec` on problem `k`.
-pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings, k: usize) -> Record {
-    let Some(problem) = spec.problem(model, k) else {
+/// Run the expert of `spec` on problem `k` (with [`PlannerSettings::for_problem`]).
+pub fn run_problem(model: &Model, spec: &DatasetSpec, k: usize) -> Record {
+    let Some(sampled) = spec.problem(model, k) else {
         return Record::Failed { reason: "no valid goal found".into() };
     };
-    let scene = problem.scenario.scene();
-    let mut checker = CollisionChecker::new(model, &scene);
-    let obstacles = problem.scenario.obstacle_parameters();
-    let start = problem.scenario.start_qa_or_default(model);
-    match spec.expert {
-        Expert::Vpsto => {
-            let s = VpstoSettings { seed: spec.expert_seed(k), ..settings.vpsto_for(spec) };
-            let r = plan(model, &checker, &start, &problem.goal, &s);
-            if !expert_succeeded(&r.validation) {
-                return Record::Failed { reason: format!("VP-STO: {:?}", r.validation) };
+    let obstacles = sampled.scenario.obstacle_parameters();
+    let problem = match Problem::new(model, sampled.scenario, None, sampled.goal) {
+        Ok(p) => p,
+        Err(e) => return Record::Failed { reason: e.to_string() },
+    };
+    let planner = expert_planner(spec.expert);
+    let settings = PlannerSettings::for_problem(spec, k);
+    let outcome =
+        match plan(model, planner, &problem, &settings, NetworkChoice::Shipped, &RunControl::default()) {
+            Ok(o) => o,
+            Err(e) => return Record::Failed { reason: e.to_string() },
+        };
+    let mut checker = CollisionChecker::new(model, &problem.scenario.scene());
+    let v = outcome.validation(model, &problem, &mut checker);
+    let (start, goal, t) = (&problem.start_qa, &problem.goal_qa, &outcome.trajectory);
+    match outcome.details {
+        PlanDetails::Vpsto { duration, .. } => {
+            if !expert_succeeded(&v) {
+                return Record::Failed { reason: format!("VP-STO: {v:?}") };
             }
-            let row = (via_point_input(&start, &problem.goal, &obstacles), via_point_target(&r.via_points));
-            Record::Ok {
-                rows: vec![row],
-                goal: problem.goal,
-                obstacles,
-                duration: r.duration,
-                steps: r.trajectory.len(),
-            }
+            let via = outcome.via_points.as_deref().unwrap_or(&[]);
+            let row = (via_point_input(start, goal, &obstacles), via_point_target(via));
+            Record::Ok { rows: vec![row], goal: *goal, obstacles, duration, steps: t.len() }
         }
-        Expert::Ilqr => {
-            let r = plan_mpc(model, &scene, &problem.goal, &settings.mpc_for(spec));
-            let v = validate(model, &mut checker, &r.trajectory, &problem.goal);
-            if !r.success || !expert_succeeded(&v) {
-                return Record::Failed {
-                    reason: format!("iLQR-MPC: {} ({}); {v:?}", r.stop.key, r.stop.detail),
-                };
+        PlanDetails::Ilqr { success, .. } => {
+            if !success || !expert_succeeded(&v) {
+                return Record::Failed { reason: format!("iLQR-MPC: {}; {v:?}", outcome.stop) };
             }
-            let goal_q = hanging_configuration(model, &problem.goal);
-            let t = &r.trajectory;
+            let goal_q = hanging_configuration(model, goal);
             let us = t.u.as_deref().unwrap_or(&[]);
             let rows = us
                 .iter()
@@ -143,7 +120,10 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
                     (control_input(&x, &goal_q, &obstacles), u.iter().map(|&v| v as f32).collect())
                 })
                 .collect();
-            Record::Ok { rows, goal: problem.goal, obstacles, duration: t.duration(), steps: t.len() }
+            Record::Ok { rows, goal: *goal, obstacles, duration: t.duration(), steps: t.len() }
+        }
+        PlanDetails::ViaPointNet { .. } | PlanDetails::ControlNet { .. } => {
+            unreachable!("a data set's expert is VP-STO or iLQR-MPC")
         }
     }
 }
@@ -153,13 +133,12 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, settings: &ExpertSettings,
 pub fn generate_shard(
     model: &Model,
     spec: &DatasetSpec,
-    settings: &ExpertSettings,
     i: usize,
     progress: &(dyn Fn() + Sync),
 ) -> (ShardData, Vec<String>) {
     let problems: Vec<usize> = spec.shard_problems(i).collect();
     let run = |&k: &usize| {
-        let r = run_problem(model, spec, settings, k);
+        let r = run_problem(model, spec, k);
         progress();
         r
     };
@@ -213,7 +192,6 @@ pub fn generate(
     model: &Model,
     dir: &Path,
     spec: &DatasetSpec,
-    settings: &ExpertSettings,
     assignment: ShardAssignment,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<GenerateReport, DatasetError> {
@@ -239,10 +217,10 @@ pub fn generate(
     }
     let todo_problems = todo.iter().map(|&i| spec.shard_problems(i).len()).sum();
     progress(Progress::Start { todo: todo_problems, already_done: done_problems });
-    let describe = settings.describe(spec);
+    let describe = describe(spec);
     let tick = || progress(Progress::Problem);
     for i in todo {
-        let (data, reasons) = generate_shard(model, spec, settings, i, &tick);
+        let (data, reasons) = generate_shard(model, spec, i, &tick);
         let failed: Vec<String> = data.failed.iter().map(|k| k.to_string()).collect();
         ds.write_shard(
             spec,
@@ -271,7 +249,7 @@ fn remove_stale_temporaries(ds: &DatasetDir, spec: &DatasetSpec, assignment: Sha
     let mine: Vec<String> = assignment
         .shards(spec)
         .iter()
-        .map(|&i| format!(".{}.tmp-", super::dataset::shard_file_name(i)))
+        .map(|&i| format!(".{}.tmp-", crate::learning::dataset::shard_file_name(i)))
         .collect();
     if let Ok(entries) = std::fs::read_dir(&ds.dir) {
         for e in entries.flatten() {
@@ -302,7 +280,7 @@ pub struct Manifest {
 }
 
 /// Read only the header of a safetensors file and return our metadata
-/// ([`super::dataset::METADATA_KEY`]).
+/// ([`crate::learning::dataset::METADATA_KEY`]).
 pub fn read_safetensors_metadata(path: &Path) -> Result<BTreeMap<String, String>, DatasetError> {
     use std::io::Read;
     let invalid = |detail: String| DatasetError::Invalid { path: path.to_path_buf(), detail };
@@ -322,14 +300,14 @@ pub fn read_safetensors_metadata(path: &Path) -> Result<BTreeMap<String, String>
         metadata: Option<std::collections::HashMap<String, String>>,
     }
     let h: Header = serde_json::from_slice(&header).map_err(|e| invalid(format!("header: {e}")))?;
-    super::dataset::unpack_metadata(h.metadata.as_ref()).map_err(invalid)
+    crate::learning::dataset::unpack_metadata(h.metadata.as_ref()).map_err(invalid)
 }
 
 /// Rebuild `manifest.json` of a data-set directory from its spec and shard headers.
 pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
     let spec = ds.spec()?;
     let mut m = Manifest {
-        format: super::dataset::DATASET_FORMAT,
+        format: crate::learning::dataset::DATASET_FORMAT,
         spec: spec.clone(),
         complete: false,
         shards_total: spec.num_shards(),

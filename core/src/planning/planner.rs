@@ -1,0 +1,90 @@
+//! The one list of planners craneplan offers.
+
+use crate::learning::features::Policy;
+
+/// Every planner craneplan has. Serialised (CLI values, JSON `planner`) by [`Planner::name`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Planner {
+    /// Stochastic via-point optimisation with CMA-ES.
+    Vpsto,
+    /// Augmented-Lagrangian iLQR run as MPC.
+    Ilqr,
+    /// The via-point network (imitates VP-STO): one call, spline, time scaling.
+    VpstoNet,
+    /// The control network (imitates iLQR-MPC): one call per step with the dynamics.
+    OcNet,
+}
+
+impl Planner {
+    pub const ALL: [Planner; 4] = [Planner::Vpsto, Planner::Ilqr, Planner::VpstoNet, Planner::OcNet];
+    pub const EXPERTS: [Planner; 2] = [Planner::Vpsto, Planner::Ilqr];
+    /// The machine names, in [`Planner::ALL`]'s order.
+    pub const NAMES: [&'static str; 4] = ["vpsto", "ilqr", "vpsto-net", "oc-net"];
+
+    /// Machine name (CLI value, JSON `planner` key).
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The planner called `name` ([`Planner::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Planner> {
+        Self::NAMES.iter().position(|n| *n == name).map(|i| Self::ALL[i])
+    }
+
+    /// Human name.
+    pub fn label(self) -> &'static str {
+        match self {
+            Planner::Vpsto => "VP-STO",
+            Planner::Ilqr => "iLQR-MPC",
+            Planner::VpstoNet => "via-point net",
+            Planner::OcNet => "control net",
+        }
+    }
+
+    /// The network policy this planner runs, if it runs one.
+    pub fn policy(self) -> Option<Policy> {
+        match self {
+            Planner::Vpsto | Planner::Ilqr => None,
+            Planner::VpstoNet => Some(Policy::ViaPoint),
+            Planner::OcNet => Some(Policy::Control),
+        }
+    }
+
+    /// The expert a network imitates (itself for an expert).
+    pub fn expert(self) -> Planner {
+        match self {
+            Planner::Vpsto | Planner::VpstoNet => Planner::Vpsto,
+            Planner::Ilqr | Planner::OcNet => Planner::Ilqr,
+        }
+    }
+}
+
+impl std::fmt::Display for Planner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Planner {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Planner::from_name(s)
+            .ok_or_else(|| format!("unknown planner {s:?}: one of {}", Planner::NAMES.join(", ")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Planner;
+
+    #[test]
+    fn names_round_trip_through_text_and_serde() {
+        for p in Planner::ALL {
+            assert_eq!(p.name().parse::<Planner>(), Ok(p));
+            assert_eq!(serde_json::to_string(&p).unwrap(), format!("\"{}\"", p.name()));
+        }
+        assert!("vp-sto".parse::<Planner>().unwrap_err().contains("vpsto, ilqr"));
+    }
+}
