@@ -5,7 +5,7 @@
 use super::Globals;
 use anyhow::Result;
 use craneplan::planners::RunControl;
-use craneplan::planning::{NetworkChoice, PlanOutcome, Planner, PlannerSettings, Problem, plan};
+use craneplan::planning::{NetworkChoice, PlanError, PlanOutcome, Planner, PlannerSettings, Problem, plan};
 use std::path::Path;
 
 /// Run `planner` on `p` with the default settings, VP-STO seeded by `seed`, and the given
@@ -18,5 +18,10 @@ pub fn run(
     model: Option<&Path>,
 ) -> Result<PlanOutcome> {
     let network = model.map_or(NetworkChoice::Shipped, NetworkChoice::File);
-    Ok(plan(&g.model, planner, p, &PlannerSettings::seeded(seed), network, &RunControl::default())?)
+    plan(&g.model, planner, p, &PlannerSettings::seeded(seed), network, &RunControl::default()).map_err(|e| {
+        match e {
+            PlanError::NoShippedNetwork { .. } => anyhow::anyhow!("{e}: pass --model FILE"),
+            e => e.into(),
+        }
+    })
 }
