@@ -2,6 +2,7 @@
 //! the MLPs that imitate the experts, their file format, fast inference and (feature
 //! `train`) their training with candle.
 //!
+//! - [`domain`]: the region of problems a network was trained on, recorded in its file;
 //! - [`features`]: network inputs and targets of the via-point and control nets;
 //! - [`dataset`]: data-set specification, problems, `safetensors` shards;
 //! - [`generate`]: running the experts over a data set, sharded and resumable;
@@ -14,6 +15,7 @@
 //! - [`tensor_file`]: deterministic `safetensors` writing.
 
 pub mod dataset;
+pub mod domain;
 pub mod features;
 pub mod generate;
 pub mod mlp;
@@ -25,6 +27,7 @@ pub mod tensor_file;
 #[cfg(feature = "train")]
 pub mod train;
 
+pub use domain::{OutsideDomain, TrainingDomain};
 pub use mlp::{Architecture, Workspace};
 pub use network::{Network, NetworkError, TrainingInfo};
 pub use normalize::Standardizer;

@@ -13,8 +13,11 @@
 //! `__metadata__` (all strings): `format`, `format_version`, `policy`, `inputs`, `outputs`,
 //! `layers`, `width`, `activation` (`relu`), and the training record `epochs`, `seed`,
 //! `optimizer`, `learning_rate`, `batch_size`, `train_samples`, `val_samples`,
-//! `train_loss`, `val_loss` (MSE of standardised targets), `train_seconds`.
+//! `train_loss`, `val_loss` (MSE of standardised targets), `train_seconds`, and optionally
+//! `domain`: the region of problems it was trained on ([`TrainingDomain`], JSON); a file
+//! without it has no recorded domain.
 
+use super::domain::{DOMAIN_METADATA_KEY, TrainingDomain};
 use super::mlp::{Architecture, Dense, Mlp, Workspace};
 use super::normalize::{Standardizer, StandardizerError};
 use super::tensor_file::{self, TensorEntry};
@@ -58,6 +61,8 @@ pub struct Network {
     /// policy that loads it.
     pub policy: String,
     pub training: TrainingInfo,
+    /// The region of problems the network was trained on; `None`: unknown (not recorded).
+    pub domain: Option<TrainingDomain>,
     mlp: Mlp,
     input_norm: Standardizer,
     output_norm: Standardizer,
@@ -159,7 +164,20 @@ impl Network {
                 });
             }
         }
-        Ok(Network { policy, training, mlp: Mlp::from_dense(arch, dense), input_norm, output_norm })
+        Ok(Network {
+            policy,
+            training,
+            domain: None,
+            mlp: Mlp::from_dense(arch, dense),
+            input_norm,
+            output_norm,
+        })
+    }
+
+    /// The network with its training domain set to `domain`.
+    pub fn with_domain(mut self, domain: Option<TrainingDomain>) -> Self {
+        self.domain = domain;
+        self
     }
 
     pub fn architecture(&self) -> &Architecture {
@@ -293,7 +311,7 @@ impl Network {
         t.push(TensorEntry::f32("norm.output_mean", &[arch.outputs], self.output_norm.mean()));
         t.push(TensorEntry::f32("norm.output_std", &[arch.outputs], self.output_norm.std()));
         let tr = &self.training;
-        let m: BTreeMap<String, String> = [
+        let mut m: BTreeMap<String, String> = [
             ("format", FORMAT.to_string()),
             ("format_version", FORMAT_VERSION.to_string()),
             ("policy", self.policy.clone()),
@@ -317,6 +335,9 @@ impl Network {
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
+        if let Some(d) = &self.domain {
+            m.insert(DOMAIN_METADATA_KEY.to_string(), d.to_json());
+        }
         (t, m)
     }
 
@@ -426,7 +447,18 @@ impl Network {
             .map_err(|cause| NetworkError::BadNormalization { name: "input normalisation", cause })?;
         let output_norm = Standardizer::new(take("norm.output_mean"), take("norm.output_std"))
             .map_err(|cause| NetworkError::BadNormalization { name: "output normalisation", cause })?;
-        Network::from_parts(arch, weights, biases, input_norm, output_norm, policy, training)
+        let domain = match file.meta_str(DOMAIN_METADATA_KEY) {
+            Ok(text) => Some(TrainingDomain::from_json(text).map_err(|e| NetworkError::BadMetadata {
+                key: DOMAIN_METADATA_KEY,
+                value: format!("{text} ({e})"),
+                expected: "a training domain (JSON)",
+            })?),
+            Err(NetworkError::MissingMetadata(_)) => None,
+            Err(e) => return Err(e),
+        };
+        let mut net = Network::from_parts(arch, weights, biases, input_norm, output_norm, policy, training)?;
+        net.domain = domain;
+        Ok(net)
     }
 }
 

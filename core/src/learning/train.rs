@@ -68,6 +68,8 @@ pub struct TrainConfig {
     /// What the validation split holds out: rows, or whole groups of the samples
     /// ([`Samples::with_groups`]: trajectories, tree layouts).
     pub split: Split,
+    /// Recorded in the network file: the region of the training data (`None`: unknown).
+    pub domain: Option<super::domain::TrainingDomain>,
 }
 
 impl TrainConfig {
@@ -84,6 +86,7 @@ impl TrainConfig {
             batch_size: 100,
             validation_fraction: 0.1,
             split: Split::Rows,
+            domain: None,
         }
     }
 }
@@ -437,7 +440,8 @@ pub fn train(
             val_loss,
             seconds_before + started.elapsed().as_secs_f64(),
         );
-        let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?;
+        let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?
+            .with_domain(config.domain.clone());
         let checkpoint = Checkpoint {
             network,
             moments: moments.clone(),
@@ -453,7 +457,8 @@ pub fn train(
     let last = history.last().copied().ok_or_else(|| TrainError::BadConfig("no epoch trained".into()))?;
     let info =
         training_info(config, history.len(), n_train, n_val, last.train_loss, last.val_loss, seconds_before);
-    let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?;
+    let network = assemble(&arch, &params, &input_norm, &output_norm, &config.policy, info)?
+        .with_domain(config.domain.clone());
     Ok(Trained { network, history })
 }
 

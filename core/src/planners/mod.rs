@@ -4,6 +4,7 @@
 
 pub mod goals;
 pub mod ilqr;
+pub mod swing;
 pub mod validation;
 pub mod vpsto;
 

@@ -5,7 +5,7 @@
 use super::Trajectory;
 use crate::collision::CollisionChecker;
 use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
-use crate::model::{ACTUATED, ActuatedVector, Data, Model, NQ};
+use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NQ};
 
 /// Minimum number of points a trajectory is checked at.
 pub const MIN_VALIDATION_POINTS: usize = 1000;
@@ -30,6 +30,48 @@ pub struct Validation {
     pub goal_error: f64,
 }
 
+/// Collision part of a dense check, see [`dense_clearance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clearance {
+    /// No crane body touches an obstacle at any checked point.
+    pub collision_free: bool,
+    /// Smallest signed distance over all pairs and points, m (negative = deepest
+    /// penetration; infinite for a scene without obstacle pairs).
+    pub min_clearance: f64,
+}
+
+/// Exact collision queries at `points` times equally spaced over `traj` (both ends
+/// included; one point at `t = 0` for `points <= 1`), positions and velocities by
+/// [`Trajectory::sample`]. `each` sees every checked `(q, q̇)` (for limit checks). The
+/// dense collision check of [`validate`] and of the swing replay
+/// ([`crate::planners::swing`]).
+pub fn dense_clearance(
+    model: &Model,
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+    traj: &Trajectory,
+    points: usize,
+    each: &mut dyn FnMut(&JointVector, &JointVector),
+) -> Clearance {
+    let duration = traj.duration();
+    let mut distances = Vec::new();
+    let mut c = Clearance { collision_free: true, min_clearance: f64::INFINITY };
+    let n = points.max(1);
+    for i in 0..n {
+        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        let (q, qd) = traj.sample(t);
+        checker.signed_distances_into(model, data, &q, &mut distances);
+        for d in &distances {
+            c.min_clearance = c.min_clearance.min(d.distance);
+        }
+        if !checker.collision_free_at_update() {
+            c.collision_free = false;
+        }
+        each(&q, &qd);
+    }
+    c
+}
+
 /// Check `traj` densely (at least [`MIN_VALIDATION_POINTS`] points, and every sample)
 /// against the scene of `checker` and the limits of `model`; `goal_qa` is the goal.
 pub fn validate(
@@ -41,8 +83,6 @@ pub fn validate(
     let mut data = Data::new(model);
     let limits = &model.limits;
     let n = MIN_VALIDATION_POINTS.max(traj.len());
-    let duration = traj.duration();
-    let mut distances = Vec::new();
     let mut v = Validation {
         points: n,
         collision_free: true,
@@ -52,23 +92,16 @@ pub fn validate(
         max_acceleration_ratio: 0.0,
         goal_error: 0.0,
     };
-    for i in 0..n {
-        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
-        let (q, qd) = traj.sample(t);
-        checker.signed_distances_into(model, &mut data, &q, &mut distances);
-        for d in &distances {
-            v.min_clearance = v.min_clearance.min(d.distance);
-        }
-        if !checker.collision_free_at_update() {
-            v.collision_free = false;
-        }
-        let (lo, hi) = limits.position_bounds(&q);
+    let clearance = dense_clearance(model, checker, &mut data, traj, n, &mut |q, qd| {
+        let (lo, hi) = limits.position_bounds(q);
         for j in 0..NQ {
             let over = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0) / (hi[j] - lo[j]);
             v.max_position_violation = v.max_position_violation.max(over);
             v.max_velocity_ratio = v.max_velocity_ratio.max(qd[j].abs() / limits.velocity[j]);
         }
-    }
+    });
+    v.collision_free = clearance.collision_free;
+    v.min_clearance = clearance.min_clearance;
     for k in 0..traj.len().saturating_sub(1) {
         let a = traj.acceleration(k);
         for (i, &j) in ACTUATED.iter().enumerate() {

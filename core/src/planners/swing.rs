@@ -1,0 +1,445 @@
+//! Swing-aware replay: the free grapple of a planned motion, integrated with the
+//! underactuated dynamics (4.9), and the dense validation of that swinging motion.
+//!
+//! VP-STO and via-point plans put q5, q6 at the static hanging value at every sample
+//! ([`HangingOffset::configuration`]): their collision check sees a grapple that does not
+//! swing. [`SwingReplay`] takes the actuated motion of a [`Trajectory`] as planned —
+//! q1 q2 q3 q4 q7 at every sample exactly, constant acceleration between samples (the
+//! controls `u`, as [`Trajectory::sample`] interpolates) — and integrates the passive
+//! joints q5, q6 with eq. (4.9) from the start state:
+//!
+//! * plans without controls (`u: None`: VP-STO, via-point net) start with the grapple
+//!   at rest in its static hanging equilibrium ([`hanging_equilibrium`]) and are
+//!   integrated in continuous time, classic RK4 with steps of at most
+//!   [`SwingSettings::max_substep_s`] (the actuated joints exact at every RK4 stage);
+//! * plans with controls (`u: Some`: iLQR-MPC, control net) sampled at the model's
+//!   `Ts` are already dynamic: they obey the discrete model (4.10), and the replay
+//!   applies the same model ([`crate::dynamics::step`]) from their own first state, so it
+//!   reproduces them. [`PassiveModel::Continuous`] integrates them in continuous time
+//!   instead (what a real crane, not the planner's model, would do).
+//!
+//! After the motion the actuated joints are held at rest at the last sample (velocities
+//! zero) and the grapple is integrated on until it settles (normalised energy below
+//! [`SwingSettings::settle_energy`]) or for at most [`SwingSettings::settle_cap_s`]; with
+//! the crane at rest the grapple energy can only fall (friction), so the first time below
+//! the threshold is the settling time. Motion and settling tail are both checked densely
+//! for collisions with [`dense_clearance`]; the motion also gets the full [`validate`].
+//!
+//! **Swing angle.** The angle from plumb of the grapple axis (DH frame 8's z-axis, which
+//! points straight down at `q5 = π/2 − q2 − q3`, `q6 = π/2`) with deviations
+//! `δ5 = q5 − (π/2 − q2 − q3)`, `δ6 = q6 − π/2` is exactly `acos(cos δ5 cos δ6)`: q5 and q6
+//! turn about perpendicular axes that are both perpendicular to the plumb direction, so
+//! the axis is the unit vector `(cos δ6 cos δ5, cos δ6 sin δ5, ±sin δ6)` of a frame
+//! (plumb, q5 axis × plumb, q5 axis). [`swing_angle`] is the angle between that vector
+//! and the one at the static hanging equilibrium (≤ 1° off plumb) for the same actuated
+//! joints: 0 for a grapple at rest, whatever its equilibrium offset.
+
+use super::Trajectory;
+use super::validation::{Clearance, MIN_VALIDATION_POINTS, Validation, dense_clearance, validate};
+use crate::collision::CollisionChecker;
+use crate::dynamics::{
+    GrappleEnergy, NonActuatedVector, State, crba, grapple_energy, join_state, non_actuated_acceleration,
+    split_state, step,
+};
+use crate::kinematics::{forward_kinematics, hanging_equilibrium, potential_energy};
+use crate::model::{
+    ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NON_ACTUATED, actuated_part,
+};
+use crate::trajectory::HangingOffset;
+use nalgebra::Vector3;
+use std::f64::consts::FRAC_PI_2;
+
+/// Which dynamics the passive joints follow in the replay.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PassiveModel {
+    /// The discrete state equation (4.10) with the model's `Ts`: `q̈_na` from (4.9) at the
+    /// start of each step, held over it (what iLQR and the control net plan with).
+    Discrete,
+    /// Continuous time, RK4 with steps of at most [`SwingSettings::max_substep_s`].
+    Continuous,
+}
+
+/// Settings of [`SwingReplay`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingSettings {
+    /// Passive-joint model; `None`: [`PassiveModel::Discrete`] for trajectories with
+    /// controls sampled at `Ts`, else [`PassiveModel::Continuous`].
+    pub model: Option<PassiveModel>,
+    /// Longest RK4 step of [`PassiveModel::Continuous`], s: each sampling interval is
+    /// split into the fewest equal steps no longer than this.
+    pub max_substep_s: f64,
+    /// Normalised grapple energy below which the grapple counts as settled.
+    pub settle_energy: f64,
+    /// Longest settling tail integrated after the motion, s.
+    pub settle_cap_s: f64,
+}
+
+impl SwingSettings {
+    /// Longest RK4 step: 10 ms, two steps per interval of a VP-STO plan (dt 0.02 s), where
+    /// the swing agrees with 64 steps per interval to a few 1e-9 rad (tests/swing.rs).
+    pub const DEFAULT_MAX_SUBSTEP_S: f64 = 0.01;
+    /// Thesis-style "settled": a hundredth of the energy of a 90° deflection at rest
+    /// (about 8° of pure q5 swing, `1 − cos θ = 0.01`).
+    pub const DEFAULT_SETTLE_ENERGY: f64 = 0.01;
+    /// The crane's grapple settles from a 90° deflection in well under this.
+    pub const DEFAULT_SETTLE_CAP_S: f64 = 60.0;
+}
+
+impl Default for SwingSettings {
+    fn default() -> Self {
+        SwingSettings {
+            model: None,
+            max_substep_s: Self::DEFAULT_MAX_SUBSTEP_S,
+            settle_energy: Self::DEFAULT_SETTLE_ENERGY,
+            settle_cap_s: Self::DEFAULT_SETTLE_CAP_S,
+        }
+    }
+}
+
+/// What the swinging grapple does to a plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingReport {
+    /// No crane body touches an obstacle during the swinging motion nor while the grapple
+    /// settles after it (dense checks of both).
+    pub collision_free: bool,
+    /// Smallest signed distance over the swinging motion and the settling tail, m.
+    pub min_clearance_m: f64,
+    /// Largest [`swing_angle`] over the motion and the settling tail, rad.
+    pub max_swing_rad: f64,
+    /// Normalised grapple energy ([`grapple_energy`]) at the end of the motion.
+    pub final_energy: f64,
+    /// Time after the end of the motion until the normalised energy is below
+    /// [`SwingSettings::settle_energy`] (0 if it already is; resolution: the sampling
+    /// step); `None` if it is not within [`SwingSettings::settle_cap_s`].
+    pub settle_time_s: Option<f64>,
+    /// The passive-joint model used.
+    pub model: PassiveModel,
+    /// The full dense validation of the swinging motion (limits, goal error, collisions of
+    /// the motion alone), as every planned trajectory gets.
+    pub validation: Validation,
+}
+
+/// Result of [`SwingReplay::replay`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SwingResult {
+    /// The plan with the swinging grapple: same sampling and actuated joints, q5, q6 and
+    /// their rates integrated; controls as the plan's (`None` stays `None`).
+    pub trajectory: Trajectory,
+    /// After the motion: the crane at rest at its last sample, the grapple settling,
+    /// sampled at the same step from the end of the motion (first sample = the
+    /// trajectory's last, actuated velocities zero) until it settled or the cap.
+    pub settling: Trajectory,
+    pub report: SwingReport,
+}
+
+/// Why a trajectory cannot be replayed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SwingError {
+    #[error("the trajectory is empty")]
+    Empty,
+    #[error("the trajectory's sampling step {0} s is not positive and finite")]
+    BadStep(f64),
+    #[error("the trajectory holds a non-finite value at sample {0}")]
+    NonFinite(usize),
+    #[error("the discrete model (4.10) needs samples every Ts = {ts} s, the trajectory has {dt} s")]
+    NotAtTs { dt: f64, ts: f64 },
+    #[error("the swing diverged (non-finite grapple state) at t = {0:.3} s")]
+    Diverged(f64),
+}
+
+/// Angle (rad, in [0, π]) between the grapple axis at `q` and the axis it has at the
+/// static hanging equilibrium for the same actuated joints, whose offsets from plumb are
+/// `eq_offset = [δq5*, δq6*]` ([`HangingOffset::offset`]); see the module docs.
+pub fn swing_angle(q: &JointVector, eq_offset: [f64; 2]) -> f64 {
+    let plumb5 = Limits::q5_hanging(q[1], q[2]);
+    let axis = |d5: f64, d6: f64| Vector3::new(d6.cos() * d5.cos(), d6.cos() * d5.sin(), d6.sin());
+    let a = axis(q[NON_ACTUATED[0]] - plumb5, q[NON_ACTUATED[1]] - FRAC_PI_2);
+    let b = axis(eq_offset[0], eq_offset[1]);
+    a.cross(&b).norm().atan2(a.dot(&b))
+}
+
+/// Normalised grapple energy with the actuated joints fixed: the equilibrium potential and
+/// the scale of [`grapple_energy`] computed once, so each evaluation is one forward
+/// kinematics pass and one mass matrix.
+struct FixedCraneEnergy {
+    pendulum: Vec<usize>,
+    v_eq: f64,
+    reference: f64,
+}
+
+impl FixedCraneEnergy {
+    fn new(model: &Model, data: &mut Data, q: &JointVector, qd: &JointVector) -> (Self, GrappleEnergy) {
+        let e = grapple_energy(model, data, q, qd);
+        let pendulum = model.bodies_moved_by(NON_ACTUATED[0]);
+        forward_kinematics(model, data, q);
+        let v_now = potential_energy(model, data, &pendulum);
+        (FixedCraneEnergy { pendulum, v_eq: v_now - e.potential, reference: e.reference }, e)
+    }
+
+    fn normalized(&self, model: &Model, data: &mut Data, q: &JointVector, qd: &JointVector) -> f64 {
+        let d = crba(model, data, q);
+        let [i5, i6] = NON_ACTUATED;
+        let (w5, w6) = (qd[i5], qd[i6]);
+        let kinetic = 0.5 * (d[(i5, i5)] * w5 * w5 + 2.0 * d[(i5, i6)] * w5 * w6 + d[(i6, i6)] * w6 * w6);
+        let potential = potential_energy(model, data, &self.pendulum) - self.v_eq;
+        (kinetic + potential) / self.reference
+    }
+}
+
+/// Replays planned trajectories with the swinging grapple; holds the scratch (reuse it
+/// for many plans).
+#[derive(Debug)]
+pub struct SwingReplay {
+    pub settings: SwingSettings,
+    data: Data,
+    hanging: HangingOffset,
+}
+
+/// The actuated motion on one sampling interval: start position and velocity (all 7
+/// joints; the passive entries are ignored) and the actuated acceleration.
+#[derive(Clone, Copy)]
+struct Interval {
+    q: JointVector,
+    qd: JointVector,
+    u: ActuatedVector,
+}
+
+impl Interval {
+    /// Actuated position and velocity at `tau` into the interval, passive joints from `y`.
+    fn at(&self, tau: f64, y: &[f64; 4]) -> (JointVector, JointVector) {
+        let mut q = self.q;
+        let mut qd = self.qd;
+        for (k, &i) in ACTUATED.iter().enumerate() {
+            q[i] += self.qd[i] * tau + 0.5 * self.u[k] * tau * tau;
+            qd[i] += self.u[k] * tau;
+        }
+        let [i5, i6] = NON_ACTUATED;
+        (q[i5], q[i6], qd[i5], qd[i6]) = (y[0], y[1], y[2], y[3]);
+        (q, qd)
+    }
+}
+
+impl SwingReplay {
+    pub fn new(model: &Model) -> Self {
+        Self::with_settings(model, SwingSettings::default())
+    }
+
+    pub fn with_settings(model: &Model, settings: SwingSettings) -> Self {
+        SwingReplay { settings, data: Data::new(model), hanging: HangingOffset::new(model) }
+    }
+
+    /// The model [`Self::replay`] uses for `traj`.
+    pub fn passive_model(&self, model: &Model, traj: &Trajectory) -> PassiveModel {
+        self.settings.model.unwrap_or(if traj.u.is_some() && at_ts(model, traj.dt) {
+            PassiveModel::Discrete
+        } else {
+            PassiveModel::Continuous
+        })
+    }
+
+    /// Replay `traj` with the swinging grapple, validate the swinging motion densely in
+    /// the scene of `checker` (against the goal `goal_qa`) and let the grapple settle.
+    pub fn replay(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        traj: &Trajectory,
+        goal_qa: &ActuatedVector,
+    ) -> Result<SwingResult, SwingError> {
+        let trajectory = self.swing(model, traj)?;
+        let passive = self.passive_model(model, traj);
+        let validation = validate(model, checker, &trajectory, goal_qa);
+
+        // The settling tail: the crane at rest at the last sample.
+        let (q_end, qd_end) = (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
+        let mut qd_rest = qd_end;
+        for &i in &ACTUATED {
+            qd_rest[i] = 0.0;
+        }
+        let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
+        let final_energy = at_end.normalized;
+        let dt = if passive == PassiveModel::Discrete { model.sampling_time } else { traj.dt };
+        let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
+        let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
+        let mut settle_time_s = None;
+        let start_energy = energy.normalized(model, &mut self.data, &q_end, &qd_rest);
+        if start_energy < self.settings.settle_energy {
+            settle_time_s = Some(0.0);
+        }
+        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
+        let mut y = passive_state(&q_end, &qd_rest);
+        for k in 1..=cap_steps {
+            if settle_time_s.is_some() {
+                break;
+            }
+            y = match passive {
+                PassiveModel::Discrete => {
+                    let (q, qd) = rest.at(0.0, &y);
+                    passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &rest.u))
+                }
+                PassiveModel::Continuous => self.rk4(model, &rest, &y, dt),
+            };
+            if y.iter().any(|v| !v.is_finite()) {
+                return Err(SwingError::Diverged(traj.duration() + k as f64 * dt));
+            }
+            let (q, qd) = rest.at(0.0, &y);
+            tail_q.push(q);
+            tail_qd.push(qd);
+            if energy.normalized(model, &mut self.data, &q, &qd) < self.settings.settle_energy {
+                settle_time_s = Some(k as f64 * dt);
+            }
+        }
+        let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
+
+        let tail_points = MIN_VALIDATION_POINTS.min(4 * settling.len()).max(settling.len());
+        let tail: Clearance = dense_clearance(model, checker, &mut self.data, &settling, tail_points, &mut |_, _| {});
+        let hanging = &self.hanging;
+        let max_swing_rad = trajectory
+            .q
+            .iter()
+            .chain(&settling.q)
+            .map(|q| swing_angle(q, hanging.offset(q[ACTUATED[4]])))
+            .fold(0.0, f64::max);
+        let report = SwingReport {
+            collision_free: validation.collision_free && tail.collision_free,
+            min_clearance_m: validation.min_clearance.min(tail.min_clearance),
+            max_swing_rad,
+            final_energy,
+            settle_time_s,
+            model: passive,
+            validation,
+        };
+        Ok(SwingResult { trajectory, settling, report })
+    }
+
+    /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
+    /// their rates integrated as [`Self::replay`] does.
+    pub fn swing(&mut self, model: &Model, traj: &Trajectory) -> Result<Trajectory, SwingError> {
+        check_input(traj)?;
+        let passive = self.passive_model(model, traj);
+        if passive == PassiveModel::Discrete && !at_ts(model, traj.dt) {
+            return Err(SwingError::NotAtTs { dt: traj.dt, ts: model.sampling_time });
+        }
+        let mut out = traj.clone();
+        let mut y = match traj.u {
+            Some(_) => passive_state(&traj.q[0], &traj.qd[0]),
+            None => {
+                let eq = hanging_equilibrium(model, &actuated_part(&traj.q[0]));
+                [eq.q5, eq.q6, 0.0, 0.0]
+            }
+        };
+        set_passive(&mut out.q[0], &mut out.qd[0], &y);
+        for k in 0..traj.len() - 1 {
+            let u = match &traj.u {
+                Some(u) => u[k],
+                None => {
+                    let a = traj.acceleration(k);
+                    ActuatedVector::from_fn(|i, _| a[ACTUATED[i]])
+                }
+            };
+            let iv = Interval { q: traj.q[k], qd: traj.qd[k], u };
+            y = match passive {
+                PassiveModel::Discrete => {
+                    let (q, qd) = iv.at(0.0, &y);
+                    passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &u))
+                }
+                PassiveModel::Continuous => self.rk4(model, &iv, &y, traj.dt),
+            };
+            if y.iter().any(|v| !v.is_finite()) {
+                return Err(SwingError::Diverged((k + 1) as f64 * traj.dt));
+            }
+            set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+        }
+        Ok(out)
+    }
+
+    /// RK4 steps per interval of `dt` s.
+    pub fn substeps(&self, dt: f64) -> usize {
+        let h = self.settings.max_substep_s;
+        if h.is_finite() && h > 0.0 { ((dt / h) * (1.0 - 1e-12)).ceil().max(1.0) as usize } else { 1 }
+    }
+
+    /// RK4 over one interval of length `dt` in [`Self::substeps`] steps.
+    fn rk4(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
+        let n = self.substeps(dt);
+        let h = dt / n as f64;
+        let mut y = *y0;
+        let data = &mut self.data;
+        let mut f = |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+            let (q, qd) = iv.at(tau, y);
+            let a: NonActuatedVector = non_actuated_acceleration(model, data, &q, &qd, &iv.u);
+            [y[2], y[3], a[0], a[1]]
+        };
+        let add = |y: &[f64; 4], k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|i| y[i] + s * k[i]);
+        for s in 0..n {
+            let tau = s as f64 * h;
+            let k1 = f(tau, &y);
+            let k2 = f(tau + 0.5 * h, &add(&y, &k1, 0.5 * h));
+            let k3 = f(tau + 0.5 * h, &add(&y, &k2, 0.5 * h));
+            let k4 = f(tau + h, &add(&y, &k3, h));
+            y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        y
+    }
+}
+
+fn at_ts(model: &Model, dt: f64) -> bool {
+    (dt - model.sampling_time).abs() <= 1e-9 * model.sampling_time
+}
+
+fn check_input(traj: &Trajectory) -> Result<(), SwingError> {
+    if traj.is_empty() || traj.qd.len() != traj.len() {
+        return Err(SwingError::Empty);
+    }
+    if !(traj.dt.is_finite() && traj.dt > 0.0) {
+        return Err(SwingError::BadStep(traj.dt));
+    }
+    if let Some(k) = (0..traj.len()).find(|&k| traj.q[k].iter().chain(traj.qd[k].iter()).any(|v| !v.is_finite()))
+    {
+        return Err(SwingError::NonFinite(k));
+    }
+    if let Some(u) = &traj.u
+        && (u.len() + 1 != traj.len() || u.iter().any(|u| u.iter().any(|v| !v.is_finite())))
+    {
+        return Err(SwingError::NonFinite(u.iter().position(|u| u.iter().any(|v| !v.is_finite())).unwrap_or(0)));
+    }
+    Ok(())
+}
+
+/// `[q5, q6, q̇5, q̇6]`.
+fn passive_state(q: &JointVector, qd: &JointVector) -> [f64; 4] {
+    let [i5, i6] = NON_ACTUATED;
+    [q[i5], q[i6], qd[i5], qd[i6]]
+}
+
+fn passive_state_of(x: &State) -> [f64; 4] {
+    let (q, qd) = split_state(x);
+    passive_state(&q, &qd)
+}
+
+fn set_passive(q: &mut JointVector, qd: &mut JointVector, y: &[f64; 4]) {
+    let [i5, i6] = NON_ACTUATED;
+    (q[i5], q[i6], qd[i5], qd[i6]) = (y[0], y[1], y[2], y[3]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::assemble;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn swing_angle_is_the_great_circle_distance() {
+        // Pure q5 deviation from the equilibrium gives that deviation.
+        let qa = ActuatedVector::new(0.0, 0.3, -0.2, 1.0, 0.0);
+        let plumb = Limits::q5_hanging(qa[1], qa[2]);
+        let q = assemble(&qa, plumb + 0.3, FRAC_PI_2);
+        assert!((swing_angle(&q, [0.0, 0.0]) - 0.3).abs() < 1e-12);
+        let q = assemble(&qa, plumb, FRAC_PI_2 - 0.2);
+        assert!((swing_angle(&q, [0.0, 0.0]) - 0.2).abs() < 1e-12);
+        let q = assemble(&qa, plumb + 0.1, FRAC_PI_2 + 0.05);
+        assert!(swing_angle(&q, [0.1, 0.05]) < 1e-12);
+        let q = assemble(&qa, plumb + PI / 2.0, FRAC_PI_2);
+        assert!((swing_angle(&q, [-PI / 2.0, 0.0]) - PI).abs() < 1e-12);
+    }
+}
