@@ -24,14 +24,18 @@ fn data_section(bytes: &[u8]) -> &[u8] {
 fn main() -> Result<(), Box<dyn Error>> {
     let check_only = std::env::args().any(|a| a == "--check");
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/models");
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json"))?)?;
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json"))?)?;
     for m in manifest["models"].as_array().ok_or("manifest without models")? {
         let file = m["file"].as_str().ok_or("model without file")?;
         let name = m["scenario"].as_str().ok_or("model without scenario")?;
         let kind = ScenarioKind::from_name(name).ok_or_else(|| format!("unknown scenario {name}"))?;
         let data = m["data"].as_str().unwrap_or_default();
         if !data.contains(&format!("craneplan generate --scenario {name} ")) {
-            return Err(format!("{file}: its data entry does not name a `craneplan generate --scenario {name}` set").into());
+            return Err(format!(
+                "{file}: its data entry does not name a `craneplan generate --scenario {name}` set"
+            )
+            .into());
         }
         let path = dir.join(file);
         let old = std::fs::read(&path)?;

@@ -6,10 +6,10 @@ mod real {
     use craneplan::collision::CollisionChecker;
     use craneplan::dynamics::state_at_rest;
     use craneplan::kinematics::ik::solve_gripper_position;
+    use craneplan::learning::Network;
     use craneplan::learning::dataset::ScenarioKind;
     use craneplan::learning::domain::TrainingDomain;
     use craneplan::learning::policy::{ControlPolicy, Horizon, RolloutEnd};
-    use craneplan::learning::Network;
     use craneplan::model::{ActuatedVector, Data, Model};
     use craneplan::planners::goals::check_goal;
     use craneplan::planners::ilqr::{GoalTolerance, MpcSettings};
@@ -53,7 +53,8 @@ mod real {
     fn control_nets_give_finite_rollouts_over_the_whole_workspace() {
         let model = Model::default_crane();
         let x0 = state_at_rest(&model.start_configuration());
-        let horizon = Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap: MpcSettings::default().step_cap };
+        let horizon =
+            Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap: MpcSettings::default().step_cap };
         let u_max = model.limits.acceleration;
         let t0 = std::time::Instant::now();
         for (file, scenarios) in [
@@ -86,17 +87,24 @@ mod real {
                         assert!(r.end.describe(t.len() - 1).contains("did not reach the goal"));
                     }
                     reached += usize::from(r.reached);
-                    outside_domain += usize::from(domain.as_ref().is_some_and(|d| !d.contains(&xyz, scenario)));
+                    outside_domain +=
+                        usize::from(domain.as_ref().is_some_and(|d| !d.contains(&xyz, scenario)));
                     total += 1;
                     *ends.entry(r.end.key()).or_default() += 1;
                     // The divergence margin must not cut short a rollout the evaluation
                     // measures: inside the trained domain none leaves the limits by it.
                     if domain.as_ref().is_some_and(|d| d.contains(&xyz, scenario)) {
-                        assert!(!matches!(r.end, RolloutEnd::LeftLimits { .. }), "{file}: in-domain goal {xyz:?} diverged: {:?}", r.end);
+                        assert!(
+                            !matches!(r.end, RolloutEnd::LeftLimits { .. }),
+                            "{file}: in-domain goal {xyz:?} diverged: {:?}",
+                            r.end
+                        );
                     }
                 }
             }
-            println!("{file}: {total} goals, {reached} reached, {outside_domain} outside the trained domain; ends {ends:?}");
+            println!(
+                "{file}: {total} goals, {reached} reached, {outside_domain} outside the trained domain; ends {ends:?}"
+            );
         }
         println!("rollouts took {:.1} s", t0.elapsed().as_secs_f64());
     }
@@ -120,7 +128,12 @@ mod real {
                 let r = policy.rollout(&model, &x0, &goal, &scenario.obstacle_parameters(), horizon).unwrap();
                 let t = &r.trajectory;
                 assert!(t.q.iter().chain(&t.qd).all(|v| v.iter().all(|x| x.is_finite())));
-                println!("{file} → {xyz:?}: {} (max control ratio {:.1}, clamped {} steps)", r.end.describe(t.len() - 1), r.max_control_ratio, r.clamped_steps);
+                println!(
+                    "{file} → {xyz:?}: {} (max control ratio {:.1}, clamped {} steps)",
+                    r.end.describe(t.len() - 1),
+                    r.max_control_ratio,
+                    r.clamped_steps
+                );
             }
         }
     }
@@ -128,7 +141,8 @@ mod real {
     #[test]
     fn shipped_nets_record_the_domain_of_their_data() {
         let manifest: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(models_dir().join("manifest.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(models_dir().join("manifest.json")).unwrap())
+                .unwrap();
         let models = manifest["models"].as_array().unwrap();
         assert_eq!(models.len(), 5);
         for m in models {
@@ -186,7 +200,15 @@ mod domain_tests {
         let d = TrainingDomain::for_scenario(ScenarioKind::Wall);
         let lo = WALL_TRAINING_HEIGHTS.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = WALL_TRAINING_HEIGHTS.iter().copied().fold(0.0, f64::max);
-        for (h, inside) in [(lo, true), (lo + EPS, true), (lo - EPS, false), (hi, true), (hi - EPS, true), (hi + EPS, false), (1.75, true)] {
+        for (h, inside) in [
+            (lo, true),
+            (lo + EPS, true),
+            (lo - EPS, false),
+            (hi, true),
+            (hi - EPS, true),
+            (hi + EPS, false),
+            (1.75, true),
+        ] {
             assert_eq!(d.contains(&centre(), &Scenario::wall(h)), inside, "wall height {h}");
         }
         assert!(!d.contains(&centre(), &Scenario::none()));
@@ -216,7 +238,8 @@ mod domain_tests {
             let spec = DatasetSpec::new(kind, Expert::Vpsto, 10, 1);
             assert_eq!(TrainingDomain::of_dataset(&spec), TrainingDomain::for_scenario(kind));
         }
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/models/via-point-none.safetensors");
+        let path =
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/models/via-point-none.safetensors");
         let net = Network::load(&path).unwrap();
         for kind in [ScenarioKind::None, ScenarioKind::Wall, ScenarioKind::Trees] {
             let d = TrainingDomain::for_scenario(kind);
@@ -227,7 +250,8 @@ mod domain_tests {
         let unknown = Network::from_bytes(&net.clone().with_domain(None).to_bytes()).unwrap();
         assert_eq!(unknown.domain, None, "a file without a domain loads as domain unknown");
         // A domain entry that is not a domain is refused, naming the entry.
-        let bytes = net.clone().with_domain(Some(TrainingDomain::for_scenario(ScenarioKind::None))).to_bytes();
+        let bytes =
+            net.clone().with_domain(Some(TrainingDomain::for_scenario(ScenarioKind::None))).to_bytes();
         let text = String::from_utf8_lossy(&bytes).into_owned();
         let at = text.find(r#"\"scenario\":\"none\""#).expect("domain in the header");
         let mut bad = bytes.clone();

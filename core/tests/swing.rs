@@ -93,7 +93,8 @@ fn constant_telescope_acceleration_matches_the_linearised_pendulum() {
         let expected = |t: f64| {
             theta_s
                 * (1.0
-                    - (-zeta * w0 * t).exp() * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
+                    - (-zeta * w0 * t).exp()
+                        * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
         };
         // Deviation of a replayed push from the theory: q5 and q6, relative to θ_s.
         let deviation = |swung: &Trajectory, plan: &Trajectory| {
@@ -115,8 +116,10 @@ fn constant_telescope_acceleration_matches_the_linearised_pendulum() {
         // The discrete model (4.10) at Ts on the same push, for comparison.
         let mut coarse = telescope_push(&qa, a4, model.sampling_time, 81);
         coarse.u = Some(vec![ActuatedVector::new(0.0, 0.0, 0.0, a4, 0.0); 80]);
-        let mut discrete =
-            SwingReplay::with_settings(&model, SwingSettings { model: Some(PassiveModel::Discrete), ..Default::default() });
+        let mut discrete = SwingReplay::with_settings(
+            &model,
+            SwingSettings { model: Some(PassiveModel::Discrete), ..Default::default() },
+        );
         let (rel_discrete, _) = deviation(&discrete.swing(&model, &coarse).unwrap(), &coarse);
         println!(
             "  continuous replay: max |q5 − theory| = {rel:.2e} of θ_s, max |δq6| = {rel_q6:.1e} of θ_s; discrete (4.10) at Ts: {rel_discrete:.2e} of θ_s"
@@ -178,11 +181,19 @@ fn ilqr_trajectory_is_reproduced() {
     let plain = craneplan::planners::validation::validate(&model, &mut checker, traj, &goal);
     assert_eq!(r.report.validation.collision_free, plain.collision_free);
     assert!((r.report.validation.min_clearance - plain.min_clearance).abs() < 1e-9);
-    assert!((r.report.final_energy - report.energy).abs() < 1e-9, "{} vs {}", r.report.final_energy, report.energy);
+    assert!(
+        (r.report.final_energy - report.energy).abs() < 1e-9,
+        "{} vs {}",
+        r.report.final_energy,
+        report.energy
+    );
 
     // The continuous-time model differs from (4.10) at Ts = 0.1 s only by the
     // discretisation: the swing stays close.
-    let mut cont = SwingReplay::with_settings(&model, SwingSettings { model: Some(PassiveModel::Continuous), ..Default::default() });
+    let mut cont = SwingReplay::with_settings(
+        &model,
+        SwingSettings { model: Some(PassiveModel::Continuous), ..Default::default() },
+    );
     let c = cont.swing(&model, traj).unwrap();
     let dev = c.q.iter().zip(&traj.q).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
     println!(
@@ -222,8 +233,15 @@ fn vpsto_plan_swings_and_settles() {
     let model = Model::default_crane();
     let scene = Scenario::wall(2.0).scene();
     let checker = CollisionChecker::new(&model, &scene);
-    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
-    let res = plan(&model, &checker, &model.start_qa, &goal, &VpstoSettings::default());
+    // A typical plan of about 5 s (the first of these goals whose plan lasts 4.5 s or more).
+    let mut sampler = GoalSampler::new(&model, &scene, 3);
+    let (goal, res) = (0..8)
+        .map(|_| {
+            let goal = sampler.sample().unwrap();
+            (goal, plan(&model, &checker, &model.start_qa, &goal, &VpstoSettings::default()))
+        })
+        .find(|(_, r)| r.trajectory.duration() >= 4.5)
+        .expect("a plan of 4.5 s or more among 8 goals");
     let traj = &res.trajectory;
     let mut checker = checker;
     let mut replay = SwingReplay::new(&model);
@@ -246,18 +264,22 @@ fn vpsto_plan_swings_and_settles() {
     // Convergence in the sub-step count against a 64-step reference.
     let swing_with = |n: usize| {
         let h = traj.dt / n as f64;
-        let mut s = SwingReplay::with_settings(&model, SwingSettings { max_substep_s: h, ..Default::default() });
+        let mut s =
+            SwingReplay::with_settings(&model, SwingSettings { max_substep_s: h, ..Default::default() });
         assert_eq!(s.substeps(traj.dt), n);
         s.swing(&model, traj).unwrap()
     };
     let default_n = replay.substeps(traj.dt);
-    assert_eq!(default_n, 2, "10 ms steps: two per 0.02 s interval");
+    assert_eq!(default_n, 1, "20 ms steps: one per 0.02 s interval");
     let reference = swing_with(64);
     let mut chosen_err = f64::NAN;
     for n in [1, 2, 4, 8, 16] {
         let s = swing_with(n);
         let err = s.q.iter().zip(&reference.q).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
-        println!("RK4 sub-steps {n:>2} (h = {:.1} ms): max |Δq5, Δq6| vs 64 = {err:.2e} rad", 1e3 * traj.dt / n as f64);
+        println!(
+            "RK4 sub-steps {n:>2} (h = {:.1} ms): max |Δq5, Δq6| vs 64 = {err:.2e} rad",
+            1e3 * traj.dt / n as f64
+        );
         if n == default_n {
             chosen_err = err;
         }
@@ -287,4 +309,70 @@ fn vpsto_plan_swings_and_settles() {
         traj.dt,
         r.settling.len()
     );
+}
+
+/// The discrete state equation (4.10) at Ts = 0.1 s amplifies a free swing: with
+/// `q̈ = −ω² θ − 2ζω θ̇` held over a step, the step matrix has determinant
+/// `1 + ½ (ω Ts)² − 2ζω Ts`, so the amplitude grows by its square root per step; in
+/// continuous time it decays as `e^(−ζω t)`. Both from a 0.05 rad deflection, crane at rest.
+#[test]
+fn discrete_model_amplifies_a_free_swing() {
+    let model = Model::default_crane();
+    let qa = model.start_qa;
+    let eq = hanging_equilibrium(&model, &qa);
+    let mut q0 = assemble(&qa, eq.q5 + 0.05, eq.q6);
+    let n = 100;
+    let rest = |q0: JointVector| Trajectory {
+        dt: model.sampling_time,
+        q: vec![q0; n + 1],
+        qd: vec![JointVector::zeros(); n + 1],
+        u: Some(vec![ActuatedVector::zeros(); n]),
+    };
+    // Small-swing ω and ζ from the period and decay of the fine integration itself are
+    // what is compared against; here the closed forms use the q5 pendulum of the
+    // telescope test: 2π/ω = 2.118 s, ζω = c / (2I).
+    let (omega, zeta_omega) = (2.0 * PI / 2.118, model.viscous_friction[NON_ACTUATED[0]] / (2.0 * 226.36));
+    let h = model.sampling_time;
+    let growth = (1.0 + 0.5 * (omega * h).powi(2) - 2.0 * zeta_omega * h).sqrt();
+    let amplitude = |t: &Trajectory, from: usize| {
+        t.q[from..].iter().map(|q| (q[NON_ACTUATED[0]] - eq.q5).abs()).fold(0.0, f64::max)
+    };
+    let window = 22; // one period
+    let mut d = SwingReplay::with_settings(
+        &model,
+        SwingSettings { model: Some(PassiveModel::Discrete), ..Default::default() },
+    );
+    let mut c = SwingReplay::with_settings(
+        &model,
+        SwingSettings { model: Some(PassiveModel::Continuous), ..Default::default() },
+    );
+    let (sd, sc) = (d.swing(&model, &rest(q0)).unwrap(), c.swing(&model, &rest(q0)).unwrap());
+    let mid = (n - window / 2) as f64 * h;
+    let (ad, ac) = (amplitude(&sd, n - window) / 0.05, amplitude(&sc, n - window) / 0.05);
+    let (pd, pc) = (growth.powf(mid / h), (-zeta_omega * mid).exp());
+    println!(
+        "after ~{mid:.1} s: amplitude ×{ad:.2} under (4.10) (closed form ×{pd:.2}), ×{ac:.3} in continuous time (×{pc:.3})"
+    );
+    assert!(ad > 2.0 && (ad / pd - 1.0).abs() < 0.25, "discrete growth {ad} vs {pd}");
+    assert!(ac < 1.0 && (ac / pc - 1.0).abs() < 0.05, "continuous decay {ac} vs {pc}");
+    // The settling tail of a replay is continuous: a deflected grapple settles as the
+    // energy decay e^(−c t / I) = e^(−2ζω t) of the damped pendulum says.
+    q0[NON_ACTUATED[0]] = eq.q5 + 0.5;
+    let short = Trajectory {
+        dt: h,
+        q: vec![q0; 2],
+        qd: vec![JointVector::zeros(); 2],
+        u: Some(vec![ActuatedVector::zeros()]),
+    };
+    let scene = Scenario::none().scene();
+    let mut checker = CollisionChecker::new(&model, &scene);
+    let r = d.replay(&model, &mut checker, &short, &qa).unwrap();
+    let e0 = r.report.final_energy;
+    let predicted = (e0 / SwingSettings::DEFAULT_SETTLE_ENERGY).ln() / (2.0 * zeta_omega);
+    println!(
+        "energy {e0:.4} at the end: settles after {:?} s (energy decay predicts {predicted:.1} s)",
+        r.report.settle_time_s
+    );
+    let t = r.report.settle_time_s.expect("settles within the cap");
+    assert!((t / predicted - 1.0).abs() < 0.1, "settling {t} s vs {predicted} s");
 }

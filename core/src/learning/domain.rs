@@ -94,7 +94,8 @@ impl TrainingDomain {
                 ScenarioKind::Wall => WALL_TRAINING_HEIGHTS.to_vec(),
                 _ => Vec::new(),
             },
-            tree_area: (scenario == ScenarioKind::Trees).then_some(TreeArea { x: TREE_AREA_X, y: TREE_AREA_Y }),
+            tree_area: (scenario == ScenarioKind::Trees)
+                .then_some(TreeArea { x: TREE_AREA_X, y: TREE_AREA_Y }),
         }
     }
 
@@ -194,7 +195,8 @@ impl TrainingDomain {
     }
 
     pub fn from_json(text: &str) -> Result<Self, DomainError> {
-        let d: TrainingDomain = serde_json::from_str(text).map_err(|e| DomainError::BadJson(e.to_string()))?;
+        let d: TrainingDomain =
+            serde_json::from_str(text).map_err(|e| DomainError::BadJson(e.to_string()))?;
         let ordered = |r: [f64; 2]| r[0].is_finite() && r[1].is_finite() && r[0] <= r[1];
         let a = &d.goal_area;
         if !(ordered(a.x) && ordered(a.y) && ordered(a.z)) {

@@ -233,10 +233,22 @@ fn outside_limits(model: &Model, x: &State) -> Option<String> {
     for j in 0..NQ {
         let margin = DIVERGENCE_MARGIN * (hi[j] - lo[j]);
         if q[j] < lo[j] - margin || q[j] > hi[j] + margin {
-            return Some(format!("q{} = {:.3} outside [{:.3}, {:.3}] by more than the margin", j + 1, q[j], lo[j], hi[j]));
+            return Some(format!(
+                "q{} = {:.3} outside [{:.3}, {:.3}] by more than the margin",
+                j + 1,
+                q[j],
+                lo[j],
+                hi[j]
+            ));
         }
         if qd[j].abs() > (1.0 + DIVERGENCE_MARGIN) * l.velocity[j] {
-            return Some(format!("|q̇{}| = {:.3} above {:.2} times its limit {}", j + 1, qd[j].abs(), 1.0 + DIVERGENCE_MARGIN, l.velocity[j]));
+            return Some(format!(
+                "|q̇{}| = {:.3} above {:.2} times its limit {}",
+                j + 1,
+                qd[j].abs(),
+                1.0 + DIVERGENCE_MARGIN,
+                l.velocity[j]
+            ));
         }
     }
     None

@@ -16,10 +16,14 @@
 //!   `Ts` are already dynamic: they obey the discrete model (4.10), and the replay
 //!   applies the same model ([`crate::dynamics::step`]) from their own first state, so it
 //!   reproduces them. [`PassiveModel::Continuous`] integrates them in continuous time
-//!   instead (what a real crane, not the planner's model, would do).
+//!   instead (what a real crane, not the planner's model, would do). The two differ:
+//!   (4.10) holds `q̈_na` over `Ts = 0.1 s`, and for the free pendulum (ω ≈ 2.95 rad/s)
+//!   that step multiplies the swing amplitude by about `√(1 + ½ (ω Ts)²) ≈ 1.02` per step
+//!   while friction takes off only about 0.3 %: under (4.10) an undriven swing grows.
+//!   The settling tail is therefore always integrated in continuous time.
 //!
 //! After the motion the actuated joints are held at rest at the last sample (velocities
-//! zero) and the grapple is integrated on until it settles (normalised energy below
+//! zero) and the grapple is integrated on, in continuous time, until it settles (normalised energy below
 //! [`SwingSettings::settle_energy`]) or for at most [`SwingSettings::settle_cap_s`]; with
 //! the crane at rest the grapple energy can only fall (friction), so the first time below
 //! the threshold is the settling time. Motion and settling tail are both checked densely
@@ -42,9 +46,7 @@ use crate::dynamics::{
     split_state, step,
 };
 use crate::kinematics::{forward_kinematics, hanging_equilibrium, potential_energy};
-use crate::model::{
-    ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NON_ACTUATED, actuated_part,
-};
+use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NON_ACTUATED, actuated_part};
 use crate::trajectory::HangingOffset;
 use nalgebra::Vector3;
 use std::f64::consts::FRAC_PI_2;
@@ -75,14 +77,17 @@ pub struct SwingSettings {
 }
 
 impl SwingSettings {
-    /// Longest RK4 step: 10 ms, two steps per interval of a VP-STO plan (dt 0.02 s), where
-    /// the swing agrees with 64 steps per interval to a few 1e-9 rad (tests/swing.rs).
-    pub const DEFAULT_MAX_SUBSTEP_S: f64 = 0.01;
+    /// Longest RK4 step: 20 ms, one step per sampling interval of a VP-STO plan (dt
+    /// 0.02 s), where the swing agrees with 64 steps per interval to about 3e-7 rad
+    /// (tests/swing.rs; the pendulum's ω ≈ 3 rad/s gives ω h ≈ 0.06).
+    pub const DEFAULT_MAX_SUBSTEP_S: f64 = 0.02;
     /// Thesis-style "settled": a hundredth of the energy of a 90° deflection at rest
     /// (about 8° of pure q5 swing, `1 − cos θ = 0.01`).
     pub const DEFAULT_SETTLE_ENERGY: f64 = 0.01;
-    /// The crane's grapple settles from a 90° deflection in well under this.
-    pub const DEFAULT_SETTLE_CAP_S: f64 = 60.0;
+    /// The grapple is lightly damped: a small q5 swing's energy decays as `e^(−c t / I)`
+    /// with `c` = 15 N m s/rad and `I` ≈ 226 kg m² about the q5 axis, `e^(−0.066 t)`, so
+    /// from 1 (a 90° deflection) to 0.01 takes about 70 s.
+    pub const DEFAULT_SETTLE_CAP_S: f64 = 120.0;
 }
 
 impl Default for SwingSettings {
@@ -251,14 +256,17 @@ impl SwingReplay {
         let validation = validate(model, checker, &trajectory, goal_qa);
 
         // The settling tail: the crane at rest at the last sample.
-        let (q_end, qd_end) = (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
+        let (q_end, qd_end) =
+            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
         let mut qd_rest = qd_end;
         for &i in &ACTUATED {
             qd_rest[i] = 0.0;
         }
         let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
         let final_energy = at_end.normalized;
-        let dt = if passive == PassiveModel::Discrete { model.sampling_time } else { traj.dt };
+        // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
+        // (see the module docs), a crane at rest does not.
+        let dt = traj.dt;
         let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
         let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
         let mut settle_time_s = None;
@@ -272,13 +280,7 @@ impl SwingReplay {
             if settle_time_s.is_some() {
                 break;
             }
-            y = match passive {
-                PassiveModel::Discrete => {
-                    let (q, qd) = rest.at(0.0, &y);
-                    passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &rest.u))
-                }
-                PassiveModel::Continuous => self.rk4(model, &rest, &y, dt),
-            };
+            y = self.rk4(model, &rest, &y, dt);
             if y.iter().any(|v| !v.is_finite()) {
                 return Err(SwingError::Diverged(traj.duration() + k as f64 * dt));
             }
@@ -291,8 +293,11 @@ impl SwingReplay {
         }
         let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
 
-        let tail_points = MIN_VALIDATION_POINTS.min(4 * settling.len()).max(settling.len());
-        let tail: Clearance = dense_clearance(model, checker, &mut self.data, &settling, tail_points, &mut |_, _| {});
+        // Two points per sample (the crane is at rest, only the grapple moves: at most a
+        // few centimetres per sample), at most as many as a validation.
+        let tail_points = MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len());
+        let tail: Clearance =
+            dense_clearance(model, checker, &mut self.data, &settling, tail_points, &mut |_, _| {});
         let hanging = &self.hanging;
         let max_swing_rad = trajectory
             .q
@@ -394,14 +399,17 @@ fn check_input(traj: &Trajectory) -> Result<(), SwingError> {
     if !(traj.dt.is_finite() && traj.dt > 0.0) {
         return Err(SwingError::BadStep(traj.dt));
     }
-    if let Some(k) = (0..traj.len()).find(|&k| traj.q[k].iter().chain(traj.qd[k].iter()).any(|v| !v.is_finite()))
+    if let Some(k) =
+        (0..traj.len()).find(|&k| traj.q[k].iter().chain(traj.qd[k].iter()).any(|v| !v.is_finite()))
     {
         return Err(SwingError::NonFinite(k));
     }
     if let Some(u) = &traj.u
         && (u.len() + 1 != traj.len() || u.iter().any(|u| u.iter().any(|v| !v.is_finite())))
     {
-        return Err(SwingError::NonFinite(u.iter().position(|u| u.iter().any(|v| !v.is_finite())).unwrap_or(0)));
+        return Err(SwingError::NonFinite(
+            u.iter().position(|u| u.iter().any(|v| !v.is_finite())).unwrap_or(0),
+        ));
     }
     Ok(())
 }
