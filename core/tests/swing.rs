@@ -253,7 +253,7 @@ fn vpsto_plan_swings_and_settles() {
     assert!(rep.max_swing_rad > 1e-3 && rep.max_swing_rad < FRAC_PI_2, "max swing {}", rep.max_swing_rad);
     assert!(rep.final_energy > 0.0);
     let settle = rep.settle_time_s.expect("the damped grapple settles within the cap");
-    assert!(settle >= 0.0 && settle < SwingSettings::DEFAULT_SETTLE_CAP_S);
+    assert!((0.0..SwingSettings::DEFAULT_SETTLE_CAP_S).contains(&settle));
     for (a, b) in r.trajectory.q.iter().zip(&traj.q) {
         for &j in &ACTUATED {
             assert_eq!(a[j], b[j], "actuated joints follow the plan");

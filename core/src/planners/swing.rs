@@ -293,8 +293,8 @@ impl SwingReplay {
         }
         let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
 
-        // Two points per sample (the crane is at rest, only the grapple moves: at most a
-        // few centimetres per sample), at most as many as a validation.
+        // Two points per sample (the crane is at rest, only the grapple moves: a few
+        // centimetres per sample at most) up to a validation's count, every sample always.
         let tail_points = MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len());
         let tail: Clearance =
             dense_clearance(model, checker, &mut self.data, &settling, tail_points, &mut |_, _| {});
