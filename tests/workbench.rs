@@ -212,7 +212,7 @@ fn compare_an_expert_with_the_network() {
             assert!((first[j] - s.start_qa()[i]).abs() < 1e-6, "{planner:?} starts at the start");
             assert!((last[j] - goal_qa[i]).abs() < 2e-3, "{planner:?} ends at the goal (joint {j})");
         }
-        let metrics = r.metrics.expect("validated");
+        let metrics = r.metrics.clone().expect("validated");
         assert!(metrics.validation.goal_error < 0.05, "{planner:?}: {}", metrics.validation.goal_error);
         assert!(
             metrics.final_energy >= 0.0 && metrics.final_energy < 0.05,

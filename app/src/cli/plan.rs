@@ -162,6 +162,7 @@ pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
                 "compute_time_s": file.compute_time_s,
                 "stop_reason": file.stop_reason,
                 "validation": file.validation,
+                "in_training_domain": outcome.in_training_domain(),
             })),
         };
     }
@@ -182,6 +183,28 @@ pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
         v.max_acceleration_ratio,
         v.goal_error
     );
+    match &metrics.swing {
+        Ok(sw) => {
+            let r = &sw.report;
+            let settle = r.settle_time_s.map_or_else(
+                || "does not settle within the cap".into(),
+                |t| format!("settles {t:.1} s after the end"),
+            );
+            println!(
+                "with the grapple swinging: {}, min clearance {:.3} m, max swing {:.2} rad, energy at the end {:.3}, {settle}",
+                if r.collision_free { "collision-free" } else { "IN COLLISION" },
+                r.min_clearance_m,
+                r.max_swing_rad,
+                r.final_energy,
+            );
+        }
+        Err(e) => println!("with the grapple swinging: not replayed ({e})"),
+    }
+    if outcome.in_training_domain() == Some(false) {
+        println!(
+            "note: the problem lies outside the region the network was trained on; the plan is returned unchecked by its expert"
+        );
+    }
     for out in a.out.iter().chain(&a.csv).chain(&a.rerun) {
         println!("wrote {}", out.display());
     }

@@ -81,7 +81,7 @@ fn recorded_files(g: &Globals, paths: &[PathBuf]) -> Result<Vec<Recorded>> {
             goal: k,
             problem: f.problem(),
             outcome: f.outcome(),
-            validation: f.validation,
+            validation: f.validation.planned,
         });
     }
     Ok(recorded)

@@ -418,7 +418,7 @@ impl State {
 
     /// The metrics of `r` (computed now if the result has none yet).
     pub fn metrics_of(&self, r: &PlanResult) -> Metrics {
-        r.metrics.unwrap_or_else(|| {
+        r.metrics.clone().unwrap_or_else(|| {
             r.outcome.metrics(
                 &self.model,
                 &r.problem,

@@ -172,13 +172,20 @@ pub enum StopKind {
     /// A network's one-shot plan (via-point net).
     #[serde(rename = "network")]
     Network,
+    /// Control net: it gave a non-finite control; the trajectory ends before it.
+    #[serde(rename = "non_finite_control")]
+    NonFiniteControl,
+    /// Control net: the state left the region a crane can be in; the trajectory ends at
+    /// the last state inside it.
+    #[serde(rename = "left_limits")]
+    LeftLimits,
     /// The caller cancelled the run; the best result so far is returned.
     #[serde(rename = "cancelled")]
     Cancelled,
 }
 
 impl StopKind {
-    pub const ALL: [StopKind; 12] = [
+    pub const ALL: [StopKind; 14] = [
         StopKind::Converged,
         StopKind::IterationCap,
         StopKind::TolFun,
@@ -190,6 +197,8 @@ impl StopKind {
         StopKind::StepCap,
         StopKind::StepCount,
         StopKind::Network,
+        StopKind::NonFiniteControl,
+        StopKind::LeftLimits,
         StopKind::Cancelled,
     ];
 
@@ -207,6 +216,8 @@ impl StopKind {
             StopKind::StepCap => "step_cap",
             StopKind::StepCount => "step_count",
             StopKind::Network => "network",
+            StopKind::NonFiniteControl => "non_finite_control",
+            StopKind::LeftLimits => "left_limits",
             StopKind::Cancelled => "cancelled",
         }
     }

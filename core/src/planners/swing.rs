@@ -52,7 +52,8 @@ use nalgebra::Vector3;
 use std::f64::consts::FRAC_PI_2;
 
 /// Which dynamics the passive joints follow in the replay.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PassiveModel {
     /// The discrete state equation (4.10) with the model's `Ts`: `q̈_na` from (4.9) at the
     /// start of each step, held over it (what iLQR and the control net plan with).
@@ -102,7 +103,7 @@ impl Default for SwingSettings {
 }
 
 /// What the swinging grapple does to a plan.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SwingReport {
     /// No crane body touches an obstacle during the swinging motion nor while the grapple
     /// settles after it (dense checks of both).
@@ -150,6 +151,9 @@ pub enum SwingError {
     NotAtTs { dt: f64, ts: f64 },
     #[error("the swing diverged (non-finite grapple state) at t = {0:.3} s")]
     Diverged(f64),
+    /// A trajectory file recorded no replay, with the reason it gave.
+    #[error("no swing-aware replay recorded: {0}")]
+    Recorded(String),
 }
 
 /// Angle (rad, in [0, π]) between the grapple axis at `q` and the axis it has at the

@@ -5,6 +5,7 @@
 
 use super::{Metrics, PlanDetails, PlanOutcome, Planner, Problem};
 use crate::model::{ActuatedVector, JointVector};
+use crate::planners::swing::{SwingError, SwingReport, SwingResult};
 use crate::planners::validation::Validation;
 use crate::planners::{StopKind, StopReason, Trajectory};
 use crate::scene::Scenario;
@@ -48,8 +49,33 @@ pub struct TrajectoryFile {
     pub stop_detail: String,
     /// Normalised grapple energy at the last sample.
     pub final_energy: f64,
-    /// The dense validation.
-    pub validation: Validation,
+    /// The dense validation, with the grapple as planned and swinging.
+    pub validation: FileValidation,
+    /// The swinging grapple's joints at the samples of `t` (the swing-aware replay).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swing: Option<SwingSamples>,
+}
+
+/// The trajectory file's `validation`: the dense check of the trajectory as planned and
+/// `swing`, that of the swing-aware replay.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FileValidation {
+    #[serde(flatten)]
+    pub planned: Validation,
+    /// The swing-aware replay's verdict (absent when it could not run: `swing_error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swing: Option<SwingReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swing_error: Option<String>,
+}
+
+/// Passive joints of the swing-aware replay per sample (rad, rad/s).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SwingSamples {
+    pub q5: Vec<f64>,
+    pub q6: Vec<f64>,
+    pub qd5: Vec<f64>,
+    pub qd6: Vec<f64>,
 }
 
 /// Why a trajectory file cannot be read or written.
@@ -98,7 +124,21 @@ impl TrajectoryFile {
             stop_reason: outcome.stop.kind,
             stop_detail: outcome.stop.detail.clone(),
             final_energy: metrics.final_energy,
-            validation: metrics.validation,
+            validation: FileValidation {
+                planned: metrics.validation,
+                swing: metrics.swing.as_ref().ok().map(|s| s.report),
+                swing_error: metrics.swing.as_ref().err().map(ToString::to_string),
+            },
+            swing: metrics.swing.as_ref().ok().map(|s| {
+                let passive = |f: fn(&JointVector) -> f64| s.trajectory.q.iter().map(f).collect();
+                let rates = |f: fn(&JointVector) -> f64| s.trajectory.qd.iter().map(f).collect();
+                SwingSamples {
+                    q5: passive(|q| q[4]),
+                    q6: passive(|q| q[5]),
+                    qd5: rates(|q| q[4]),
+                    qd6: rates(|q| q[5]),
+                }
+            }),
         }
     }
 
@@ -122,9 +162,29 @@ impl TrajectoryFile {
         }
     }
 
-    /// The metrics as recorded.
+    /// The metrics as recorded (the swing's settling phase is not recorded: its
+    /// trajectory is the last sample alone).
     pub fn metrics(&self) -> Metrics {
-        Metrics { validation: self.validation, final_energy: self.final_energy }
+        let swing = match (&self.validation.swing, &self.swing) {
+            (Some(report), Some(samples)) => {
+                let mut t = self.trajectory();
+                for (k, (q, qd)) in t.q.iter_mut().zip(t.qd.iter_mut()).enumerate() {
+                    (q[4], q[5], qd[4], qd[5]) =
+                        (samples.q5[k], samples.q6[k], samples.qd5[k], samples.qd6[k]);
+                }
+                let last = Trajectory {
+                    dt: t.dt,
+                    q: vec![*t.q.last().expect("checked")],
+                    qd: vec![*t.qd.last().expect("checked")],
+                    u: None,
+                };
+                Ok(SwingResult { trajectory: t, settling: last, report: *report })
+            }
+            _ => Err(SwingError::Recorded(
+                self.validation.swing_error.clone().unwrap_or_else(|| "not recorded".into()),
+            )),
+        };
+        Metrics { validation: self.validation.planned, final_energy: self.final_energy, swing }
     }
 
     /// The outcome as a planner returned it.
@@ -134,7 +194,7 @@ impl TrajectoryFile {
             details: self.settings.clone(),
             trajectory: self.trajectory(),
             via_points: self.via_points.as_deref().map(vectors),
-            validated: Some(self.validation),
+            validated: Some(self.validation.planned),
             compute_time_s: self.compute_time_s,
             stop: StopReason::new(self.stop_reason, self.stop_detail.clone()),
         }
@@ -201,6 +261,15 @@ impl TrajectoryFile {
         let finite = |rows: &[[f64; 7]]| rows.iter().flatten().all(|v| v.is_finite());
         if !finite(&self.q) || !finite(&self.qd) {
             return Err("q or qd holds a value that is not finite".into());
+        }
+        if let Some(s) = &self.swing {
+            let lens = [s.q5.len(), s.q6.len(), s.qd5.len(), s.qd6.len()];
+            if lens.iter().any(|&l| l != n) {
+                return Err(format!("swing samples {lens:?} for {n} samples"));
+            }
+            if self.validation.swing.is_none() {
+                return Err("swing samples without validation.swing".into());
+            }
         }
         Ok(())
     }

@@ -10,7 +10,7 @@ pub mod planner;
 pub mod problem;
 pub mod run;
 
-pub use file::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryFileError};
+pub use file::{FileValidation, SwingSamples, TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryFileError};
 pub use planner::Planner;
 pub use problem::{Problem, ProblemError};
 pub use run::{

@@ -9,11 +9,12 @@ use crate::kinematics::hanging_configuration;
 use crate::learning::dataset::DatasetSpec;
 use crate::learning::features::Policy;
 use crate::learning::network::{Network, NetworkError};
-use crate::learning::policy::{ControlPolicy, Horizon, PolicyError, ViaPointPolicy};
+use crate::learning::policy::{ControlPolicy, Horizon, PolicyError, RolloutEnd, ViaPointPolicy};
 use crate::learning::shipped::shipped;
 use crate::model::{ActuatedVector, Model};
 use crate::planners::ilqr::GoalTolerance;
 use crate::planners::ilqr::mpc::{MpcSettings, plan_mpc_with};
+use crate::planners::swing::{SwingError, SwingReplay, SwingResult};
 use crate::planners::validation::{Validation, validate};
 use crate::planners::vpsto::{self, VpstoSettings};
 use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
@@ -142,12 +143,20 @@ pub enum PlanDetails {
         network: NetworkSummary,
         /// Duration T of the time-scaled spline before sampling, s.
         duration: f64,
+        /// The goal (and obstacles) lie in the region the network was trained on; `None`
+        /// when its file does not record that region. A plan outside it is still returned.
+        in_training_domain: Option<bool>,
     },
     ControlNet {
         network: NetworkSummary,
         horizon: Horizon,
         /// The rollout met the goal tolerance.
         reached: bool,
+        in_training_domain: Option<bool>,
+        /// Steps whose control the network asked beyond the limits (clamped), and the
+        /// largest |u| / u_max it asked for.
+        clamped_steps: usize,
+        max_control_ratio: f64,
     },
 }
 
@@ -174,21 +183,43 @@ impl PlanOutcome {
         self.validated.unwrap_or_else(|| validate(model, checker, &self.trajectory, &problem.goal_qa))
     }
 
-    /// [`PlanOutcome::validation`] and the energy left in the grapple.
+    /// [`PlanOutcome::validation`], the energy left in the grapple and the swing-aware
+    /// replay ([`crate::planners::swing`]): the actuated motion as planned, the grapple
+    /// swinging under (4.9), validated densely with the settling after the motion.
     pub fn metrics(&self, model: &Model, problem: &Problem, checker: &mut CollisionChecker) -> Metrics {
         Metrics {
             validation: self.validation(model, problem, checker),
             final_energy: self.trajectory.final_energy(model),
+            swing: SwingReplay::new(model).replay(model, checker, &self.trajectory, &problem.goal_qa),
+        }
+    }
+
+    /// Did the network planner's problem lie in its training region (`None` for experts
+    /// and networks that do not record one)?
+    pub fn in_training_domain(&self) -> Option<bool> {
+        match &self.details {
+            PlanDetails::ViaPointNet { in_training_domain, .. }
+            | PlanDetails::ControlNet { in_training_domain, .. } => *in_training_domain,
+            _ => None,
         }
     }
 }
 
-/// How good a trajectory is: the dense validation and the normalised energy left in the
-/// swinging grapple at its last sample (0 = at rest, 1 = at rest 90° off equilibrium).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How good a trajectory is: the dense validation with the grapple as planned, the
+/// normalised energy left in the grapple at its last sample (0 = at rest, 1 = at rest 90°
+/// off equilibrium), and the same trajectory with the grapple swinging as it would.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Metrics {
     pub validation: Validation,
     pub final_energy: f64,
+    pub swing: Result<SwingResult, SwingError>,
+}
+
+impl Metrics {
+    /// Collision-free with the grapple as planned and (when the replay ran) swinging.
+    pub fn collision_free(&self) -> bool {
+        self.validation.collision_free && self.swing.as_ref().is_ok_and(|s| s.report.collision_free)
+    }
 }
 
 /// Why a planner could not run.
@@ -288,11 +319,12 @@ pub fn plan(
             let obstacles = problem.scenario.obstacle_parameters();
             let (net, source) = network_for(Policy::ViaPoint, &problem.scenario.obstacles, network)?;
             let network = NetworkSummary::of(&net, &source);
+            let in_training_domain = in_domain(&net, problem);
             let mut policy = ViaPointPolicy::new(model, net, obstacles.len()).map_err(policy_error)?;
             let r = policy.plan(start_qa, goal_qa, &obstacles, settings.vpsto.dt).map_err(policy_error)?;
             PlanOutcome {
                 planner,
-                details: PlanDetails::ViaPointNet { network, duration: r.duration },
+                details: PlanDetails::ViaPointNet { network, duration: r.duration, in_training_domain },
                 trajectory: r.trajectory,
                 via_points: Some(r.via_points),
                 validated: None,
@@ -305,21 +337,30 @@ pub fn plan(
             let obstacles = problem.scenario.obstacle_parameters();
             let (net, source) = network_for(Policy::Control, &problem.scenario.obstacles, network)?;
             let network = NetworkSummary::of(&net, &source);
+            let in_training_domain = in_domain(&net, problem);
             let mut policy = ControlPolicy::new(net, obstacles.len()).map_err(policy_error)?;
             let x0 = state_at_rest(&hanging_configuration(model, start_qa));
             let horizon = settings.horizon();
             let r = policy.rollout(model, &x0, goal_qa, &obstacles, horizon).map_err(policy_error)?;
             let steps = r.trajectory.u.as_ref().map_or(0, Vec::len);
-            let stop = if matches!(horizon, Horizon::Steps(_)) {
-                StopReason::new(StopKind::StepCount, format!("stopped after the given {steps} steps"))
-            } else if r.reached {
-                StopReason::new(StopKind::GoalReached, format!("within tolerance after {steps} steps"))
-            } else {
-                StopReason::new(StopKind::StepCap, format!("{steps} steps without reaching the goal"))
+            let kind = match r.end {
+                RolloutEnd::Reached => StopKind::GoalReached,
+                RolloutEnd::StepCount => StopKind::StepCount,
+                RolloutEnd::StepCap => StopKind::StepCap,
+                RolloutEnd::NonFinite { .. } => StopKind::NonFiniteControl,
+                RolloutEnd::LeftLimits { .. } => StopKind::LeftLimits,
             };
+            let stop = StopReason::new(kind, r.end.describe(steps));
             PlanOutcome {
                 planner,
-                details: PlanDetails::ControlNet { network, horizon, reached: r.reached },
+                details: PlanDetails::ControlNet {
+                    network,
+                    horizon,
+                    reached: r.reached,
+                    in_training_domain,
+                    clamped_steps: r.clamped_steps,
+                    max_control_ratio: r.max_control_ratio,
+                },
                 trajectory: r.trajectory,
                 via_points: None,
                 validated: None,
@@ -328,4 +369,9 @@ pub fn plan(
             }
         }
     })
+}
+
+/// Is `problem` inside the region `net` was trained on (`None`: not recorded)?
+fn in_domain(net: &Network, problem: &Problem) -> Option<bool> {
+    net.domain.as_ref().map(|d| d.contains(&problem.goal_gripper, &problem.scenario))
 }
