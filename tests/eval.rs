@@ -209,7 +209,7 @@ fn shipped_control_net_goal_errors_match_an_independent_rollout() {
     let mut data = Data::new(&model);
     for (row, (k, goal, _, samples)) in rows.iter().zip(&problems) {
         let goal_qa = ActuatedVector::from(*goal);
-        let x0 = state_at_rest(&model.start_configuration());
+        let x0 = state_at_rest(&craneplan::kinematics::start_configuration(&model));
         let steps = *samples as usize - 1;
         let r = policy.rollout(&model, &x0, &goal_qa, &[], Horizon::Steps(steps)).unwrap();
         assert_eq!(row[col["net_steps"]], steps.to_string(), "problem {k}");

@@ -84,7 +84,7 @@ fn policies(c: &mut Criterion) {
     g.bench_function("via-point trajectory (net + spline + time scaling)", |b| {
         b.iter(|| black_box(vp.via_points(black_box(&start), &goal, &[]).unwrap().2))
     });
-    let x0 = state_at_rest(&model.start_configuration());
+    let x0 = state_at_rest(&craneplan::kinematics::start_configuration(&model));
     let goal_q = craneplan::kinematics::hanging_configuration(&model, &goal);
     let mut data = Data::new(&model);
     g.bench_function("control step (net + dynamics step)", |b| {

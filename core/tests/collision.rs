@@ -302,7 +302,7 @@ fn clearance(model: &Model, scene: &Scene, options: CollisionOptions, q: &JointV
 #[test]
 fn start_configuration_is_free_with_clearance() {
     let model = Model::default_crane();
-    let q = model.start_configuration();
+    let q = craneplan::kinematics::start_configuration(&model);
     let mut scenes: Vec<Scenario> =
         ["none", "wall", "trees"].iter().map(|n| Scenario::builtin(n).unwrap()).collect();
     scenes.extend(WALL_TRAINING_HEIGHTS.iter().chain(&[3.5]).map(|&h| Scenario::wall(h)));
@@ -701,7 +701,7 @@ fn renderer_accessors_are_consistent() {
     let model = Model::default_crane();
     let mut data = Data::new(&model);
     let mut c = CollisionChecker::new(&model, &Scenario::builtin("trees").unwrap().scene());
-    c.update(&model, &mut data, &model.start_configuration());
+    c.update(&model, &mut data, &craneplan::kinematics::start_configuration(&model));
     for b in 0..c.crane_bodies().len() {
         let (shape, pose) = c.body_world_shape(b);
         let (lo, hi) = c.body_aabb(b);

@@ -72,7 +72,7 @@ fn constant_acceleration(q0: JointVector, a: JointVector, dt: f64, n: usize) -> 
 #[test]
 fn trajectory_sampling_is_exact_for_constant_acceleration() {
     let model = Model::default_crane();
-    let q0 = model.start_configuration();
+    let q0 = craneplan::kinematics::start_configuration(&model);
     let a = JointVector::from_column_slice(&[0.1, -0.05, 0.02, 0.3, 0.0, 0.0, 1.0]);
     let traj = constant_acceleration(q0, a, 0.1, 31);
     assert!((traj.duration() - 3.0).abs() < 1e-12);
@@ -112,7 +112,7 @@ fn validation_catches_a_collision_between_coarse_samples() {
     assert!(report.max_velocity_ratio > 0.0 && report.max_acceleration_ratio == 0.0);
 
     // Holding still at the start: free, no motion, goal error = gripper distance.
-    let start = model.start_configuration();
+    let start = craneplan::kinematics::start_configuration(&model);
     let still = Trajectory { dt: 0.1, q: vec![start; 10], qd: vec![JointVector::zeros(); 10], u: None };
     let report = validate(&model, &mut checker, &still, &far);
     assert!(report.collision_free && report.min_clearance > 0.5);
@@ -156,7 +156,7 @@ fn planners_report_progress_and_stop_when_cancelled() {
 
     cancel.store(false, Ordering::Relaxed);
     seen.lock().unwrap().clear();
-    let x0 = craneplan::dynamics::state_at_rest(&model.start_configuration());
+    let x0 = craneplan::dynamics::state_at_rest(&craneplan::kinematics::start_configuration(&model));
     let r = plan_mpc_with(&model, &scene, &x0, &goal, &MpcSettings::default(), &control);
     assert_eq!(r.stop.key, "cancelled", "{:?}", r.stop);
     assert!(!r.success && r.steps > 0 && r.steps <= 31, "{} steps", r.steps);

@@ -333,7 +333,7 @@ mod tests {
         let scene = craneplan::scene::Scene::new(&craneplan::scene::Obstacles::None);
         let opts = craneplan::collision::CollisionOptions { with_log: true };
         let mut checker = craneplan::collision::CollisionChecker::with_options(&m, &scene, opts);
-        let mut q = m.start_configuration();
+        let mut q = craneplan::kinematics::start_configuration(&m);
         q[0] = 0.7;
         q[3] = 1.1;
         let doc = StateEncoder::new(&m).payload(&m, "vpsto", 3, 0.5, &q);

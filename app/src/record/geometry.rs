@@ -215,7 +215,7 @@ mod tests {
         let scene = Scene::new(&Obstacles::None);
         let checker_opts = craneplan::collision::CollisionOptions { with_log: true };
         let mut checker = craneplan::collision::CollisionChecker::with_options(&m, &scene, checker_opts);
-        let mut q = m.start_configuration();
+        let mut q = craneplan::kinematics::start_configuration(&m);
         q[3] = 0.8;
         let mut data = Data::new(&m);
         checker.update(&m, &mut data, &q);

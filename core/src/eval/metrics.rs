@@ -128,7 +128,7 @@ mod tests {
     /// A pose in the middle of every position range (q5's range follows q2, q3).
     fn mid_pose(model: &Model) -> JointVector {
         let lim = &model.limits;
-        let (lo, hi) = lim.position_bounds(&model.start_configuration());
+        let (lo, hi) = lim.position_bounds(&crate::kinematics::start_configuration(model));
         let (lo, hi) = lim.position_bounds(&((lo + hi) * 0.5));
         (lo + hi) * 0.5
     }

@@ -1,4 +1,5 @@
-//! Static hanging equilibrium of the free grapple (q5, q6) for given actuated joints.
+//! Static hanging equilibrium of the free grapple (q5, q6) for given actuated joints, and
+//! the crane's start configuration with the grapple hanging.
 //!
 //! The equilibrium is where the gravity torques of q5 and q6 vanish, i.e. the minimum of
 //! the potential energy of the bodies they move. It is found by Newton's method on that
@@ -76,4 +77,10 @@ pub fn hanging_equilibrium(model: &Model, qa: &ActuatedVector) -> Equilibrium {
 pub fn hanging_configuration(model: &Model, qa: &ActuatedVector) -> JointVector {
     let eq = hanging_equilibrium(model, qa);
     assemble(qa, eq.q5, eq.q6)
+}
+
+/// The crane's start configuration: the actuated part [`Model::start_qa`] from the
+/// parameters, q5, q6 at their static hanging equilibrium.
+pub fn start_configuration(model: &Model) -> JointVector {
+    hanging_configuration(model, &model.start_qa)
 }

@@ -7,7 +7,7 @@
 mod equilibrium;
 pub mod ik;
 
-pub use equilibrium::{hanging_configuration, hanging_equilibrium, potential_energy};
+pub use equilibrium::{hanging_configuration, hanging_equilibrium, potential_energy, start_configuration};
 
 use crate::model::{Body, Data, JointKind, JointVector, Model, N_DH_FRAMES, NQ};
 use crate::spatial::{Real, Se3, real};

@@ -1,7 +1,7 @@
 //! Robot description: the kinematic tree loaded from URDF plus the planning parameters.
 //!
 //! [`Model`] is immutable once loaded; per-query scratch lives in
-//! [`Data`](crate::kinematics::Data) so that hot loops allocate nothing.
+//! [`Data`] so that hot loops allocate nothing.
 
 mod data;
 mod params;
@@ -158,7 +158,8 @@ pub struct Model {
     /// Viscous friction per joint, natural order.
     pub viscous_friction: JointVector,
     pub limits: Limits,
-    /// Actuated part of the start configuration `[q1 q2 q3 q4 q7]`.
+    /// Actuated part of the start configuration `[q1 q2 q3 q4 q7]`; the full one, grapple
+    /// hanging, is [`kinematics::start_configuration`](crate::kinematics::start_configuration).
     pub start_qa: ActuatedVector,
     pub collision_bodies: Vec<CollisionBody>,
 }
@@ -203,12 +204,6 @@ impl Model {
     /// Index of a frame (URDF link) by name.
     pub fn frame_id(&self, name: &str) -> Option<usize> {
         self.frames.iter().position(|f| f.name == name)
-    }
-
-    /// Full start configuration: actuated part from the parameters, q5/q6 at their static
-    /// hanging equilibrium.
-    pub fn start_configuration(&self) -> JointVector {
-        crate::kinematics::hanging_configuration(self, &self.start_qa)
     }
 
     /// Indices of the moving bodies that are moved by `coord` (the body driven by it and

@@ -18,9 +18,12 @@
 //! `[q1 q2 q3 q4 q7]` densely into a [`Trajectory`] of all 7 joints, with the grapple at its
 //! hanging value ([`HangingOffset`]).
 
+mod sampled;
+
+pub use sampled::Trajectory;
+
 use crate::kinematics::hanging_equilibrium;
 use crate::model::{ActuatedVector, JointVector, Limits, Model, NA, assemble};
-use crate::planners::Trajectory;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -163,7 +163,13 @@ pub struct MpcReport {
 
 /// Run the MPC from the model's start configuration (at rest) to `goal_qa`.
 pub fn plan_mpc(model: &Model, scene: &Scene, goal_qa: &ActuatedVector, settings: &MpcSettings) -> MpcReport {
-    plan_mpc_from(model, scene, &state_at_rest(&model.start_configuration()), goal_qa, settings)
+    plan_mpc_from(
+        model,
+        scene,
+        &state_at_rest(&crate::kinematics::start_configuration(model)),
+        goal_qa,
+        settings,
+    )
 }
 
 /// Run the MPC from state `x0` to `goal_qa`.
