@@ -191,7 +191,7 @@ fn check_monotone(r: &SolveReport) {
 }
 
 fn start_state(model: &Model) -> State {
-    state_at_rest(&craneplan::kinematics::start_configuration(&model))
+    state_at_rest(&craneplan::kinematics::start_configuration(model))
 }
 
 #[test]

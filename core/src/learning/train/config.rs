@@ -1,7 +1,6 @@
 //! What training takes and reports: the optimiser, [`TrainConfig`] (thesis settings by
-//! default), per-epoch losses, the progress monitor and the errors.
+//! default), per-epoch losses and the errors.
 
-use super::Checkpoint;
 use crate::learning::network::NetworkError;
 use crate::learning::samples::Split;
 
@@ -87,22 +86,6 @@ pub struct EpochStats {
     /// Wall-clock time of the epoch, s.
     pub seconds: f64,
 }
-
-/// Receives progress; training itself prints and writes nothing.
-pub trait TrainMonitor {
-    /// After each batch: batches done and in all, over the epochs this call trains.
-    fn batch_done(&mut self, _done: u64, _total: u64) {}
-    /// After each epoch, with a checkpoint to persist. An error stops training with
-    /// [`TrainError::Stopped`]; the checkpoint passed here is then the one to resume from.
-    fn epoch_done(&mut self, _stats: &EpochStats, _checkpoint: &Checkpoint) -> Result<(), String> {
-        Ok(())
-    }
-}
-
-/// A monitor that ignores everything.
-#[derive(Debug, Default)]
-pub struct Silent;
-impl TrainMonitor for Silent {}
 
 /// Why training failed.
 #[derive(Debug, thiserror::Error)]

@@ -1,12 +1,12 @@
 //! The training loop: standardisation fitted on the training rows, PyTorch-style
 //! initialisation or a checkpoint's state, seeded mini-batch shuffles, Adam or SGD steps
-//! on plain `f32` arrays, a validation loss and a checkpoint after every epoch.
+//! on plain `f32` arrays, a validation loss and a checkpoint after every epoch, reported to
+//! a [`TrainMonitor`].
 
 use super::checkpoint::{check_resumable, param_name};
 use super::graph::{forward, mse};
 use super::{
-    Checkpoint, EpochStats, Optimizer, STREAM_INIT, STREAM_SHUFFLE, TrainConfig, TrainError, TrainMonitor,
-    rng, split_rows,
+    Checkpoint, EpochStats, Optimizer, STREAM_INIT, STREAM_SHUFFLE, TrainConfig, TrainError, rng, split_rows,
 };
 use crate::learning::mlp::Architecture;
 use crate::learning::network::{Network, NetworkError, TrainingInfo};
@@ -15,6 +15,22 @@ use crate::learning::samples::Samples;
 use candle_core::{Device, Tensor, Var};
 use rand::{Rng, seq::SliceRandom};
 use std::time::Instant;
+
+/// Receives progress; training itself prints and writes nothing.
+pub trait TrainMonitor {
+    /// After each batch: batches done and in all, over the epochs this call trains.
+    fn batch_done(&mut self, _done: u64, _total: u64) {}
+    /// After each epoch, with a checkpoint to persist. An error stops training with
+    /// [`TrainError::Stopped`]; the checkpoint passed here is then the one to resume from.
+    fn epoch_done(&mut self, _stats: &EpochStats, _checkpoint: &Checkpoint) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// A monitor that ignores everything.
+#[derive(Debug, Default)]
+pub struct Silent;
+impl TrainMonitor for Silent {}
 
 /// The trained network and the loss of every epoch (also those before a resume).
 #[derive(Clone, Debug)]

@@ -14,8 +14,8 @@ mod graph;
 mod split;
 
 pub use checkpoint::Checkpoint;
-pub use config::{EpochStats, Optimizer, Silent, TrainConfig, TrainError, TrainMonitor};
-pub use fit::{Trained, train};
+pub use config::{EpochStats, Optimizer, TrainConfig, TrainError};
+pub use fit::{Silent, TrainMonitor, Trained, train};
 pub use graph::CandleNetwork;
 pub use split::split_rows;
 
