@@ -1,5 +1,6 @@
 //! Forward kinematics of the DH frames (eq. 4.2–4.3), point Jacobians, the grapple's
-//! static hanging equilibrium and inverse kinematics for goal picking.
+//! static hanging equilibrium (and with it the start configuration) and inverse kinematics
+//! for goal picking.
 //!
 //! All positions are in the world frame (origin on the ground below the slewing axis,
 //! z up, x towards the cab), metres.

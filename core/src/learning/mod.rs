@@ -10,7 +10,7 @@
 //! - [`network`]: a trained network in one `safetensors` file, loaded with exact checks;
 //! - [`policy`]: the via-point and control policies built on a network;
 //! - [`samples`]: training samples in memory and read from shards;
-//! - [`train`]: mini-batch training, checkpoints and resumption (feature `train`);
+//! - [`train`](mod@train): mini-batch training, checkpoints and resumption (feature `train`);
 //! - [`tensor_file`]: deterministic `safetensors` writing.
 
 pub mod dataset;

@@ -4,15 +4,22 @@
 //! plus penalties.
 //!
 //! The search runs in the whitened coordinates of the minimum-acceleration prior
-//! ([`MinAccelerationPrior`]): via-points of joint `j` are `p_j = μ_j + L x_j`, so that
-//! CMA-ES starts from an isotropic distribution that already prefers smooth motions (as the
-//! reference implementation does). The population is rolled out with one small matrix
-//! product per knot quantity (positions, phase velocities and phase accelerations at the N
-//! knots of all candidates), from which the positions at the K phases and the extremes of
-//! velocity and acceleration follow segment by segment.
+//! ([`MinAccelerationPrior`](crate::trajectory::MinAccelerationPrior)): via-points of
+//! joint `j` are `p_j = μ_j + L x_j`, so that CMA-ES starts from an isotropic distribution
+//! that already prefers smooth motions (as the reference implementation does). The
+//! population is rolled out with one small matrix product per knot quantity (positions,
+//! phase velocities and phase accelerations at the N knots of all candidates), from which
+//! the positions at the K phases and the extremes of velocity and acceleration follow
+//! segment by segment.
 //!
 //! [`ViaPointSpace`] + [`optimize`] are generic in the number of joints (used by the
 //! reference-mirror point-robot benchmark); [`plan`] is the crane planner.
+//!
+//! - `space`: the search space, whitening and the rollout of a population;
+//! - `rollout`: [`Rollouts`], a population at the K phases (durations, violations);
+//! - `optimize`: the generic search;
+//! - `crane`: the crane planner ([`VpstoSettings`], [`plan`], [`plan_with`]);
+//! - [`cmaes`]: the optimiser; [`mirror`]: the reference's benchmark problem.
 
 pub mod cmaes;
 mod crane;

@@ -306,7 +306,7 @@ impl Rollouts {
     /// For every candidate, the number of evaluation phases at which all its joints lie
     /// strictly inside the box `|q_j − center_j| < half_j`, into `counts` (one per
     /// candidate; exact small integers). One pass down each phase's joint rows, vectorised
-    /// over the candidates (dispatched by `pulp` like [`SegmentSamples::evaluate`]).
+    /// over the candidates (dispatched by `pulp` like `SegmentSamples::evaluate`).
     pub fn count_inside_box(&self, center: &[f64], half: &[f64], counts: &mut [f64]) {
         struct Op<'a> {
             ro: &'a Rollouts,

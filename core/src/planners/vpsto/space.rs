@@ -154,8 +154,8 @@ impl ViaPointSpace {
 
     /// [`Self::rollout`] into reused buffers (no allocation once they have the size): the
     /// optimiser calls this every generation. The knot quantities are three small products
-    /// `Xᵀ W` (D·λ × N each, [`products::add_product`]: `gemm`'s bits); the positions at the K phases follow from them segment by
-    /// segment ([`SegmentSamples::evaluate`]).
+    /// `Xᵀ W` (D·λ × N each, `products::add_product`: `gemm`'s bits); the positions at the
+    /// K phases follow from them segment by segment (`SegmentSamples::evaluate`).
     pub fn rollout_into(&self, pop: &[f64], ro: &mut Rollouts) {
         let nv = self.n_knots - 2;
         let cols = pop.len() / nv;
