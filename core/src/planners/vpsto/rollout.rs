@@ -45,8 +45,9 @@ impl SegmentSamples {
     /// columns.
     ///
     /// Dispatched at run time to the widest SIMD level the CPU has (`pulp`: AVX2 or
-    /// AVX-512 on x86-64 where present, the baseline elsewhere). The arithmetic is element-wise, without fused multiply-adds
-    /// (Rust never contracts `a * b + c`), so every level gives bit-identical results.
+    /// AVX-512 on x86-64 where present, the baseline elsewhere). The arithmetic is
+    /// element-wise, without fused multiply-adds (Rust never contracts `a * b + c`), so
+    /// every level gives bit-identical results.
     pub(super) fn evaluate(
         &self,
         cols: usize,
