@@ -52,7 +52,7 @@ mod real {
     #[test]
     fn control_nets_give_finite_rollouts_over_the_whole_workspace() {
         let model = Model::default_crane();
-        let x0 = state_at_rest(&model.start_configuration());
+        let x0 = state_at_rest(&craneplan::kinematics::start_configuration(&model));
         let horizon =
             Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap: MpcSettings::default().step_cap };
         let u_max = model.limits.acceleration;
@@ -113,7 +113,7 @@ mod real {
     #[test]
     fn out_of_area_goals_end_as_not_reached() {
         let model = Model::default_crane();
-        let x0 = state_at_rest(&model.start_configuration());
+        let x0 = state_at_rest(&craneplan::kinematics::start_configuration(&model));
         let horizon = Horizon::UntilGoal { tolerance: GoalTolerance::default(), cap: 150 };
         for (file, scenario) in [
             ("control-none.safetensors", Scenario::none()),

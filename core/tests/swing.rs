@@ -208,7 +208,7 @@ fn ilqr_trajectory_is_reproduced() {
 #[test]
 fn rest_stays_at_rest() {
     let model = Model::default_crane();
-    let q0 = model.start_configuration();
+    let q0 = craneplan::kinematics::start_configuration(&model);
     let scene = Scenario::none().scene();
     let mut checker = CollisionChecker::new(&model, &scene);
     for (dt, u) in [(0.02, None), (model.sampling_time, Some(vec![ActuatedVector::zeros(); 49]))] {
