@@ -183,3 +183,34 @@ fn trajectory_files_round_trip_and_bad_files_are_named() {
     assert!(TrajectoryFile::from_json(&v.to_string(), Path::new("new.json")).is_ok());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// docs/trajectory.schema.json is the schema of the type the CLI writes and reads
+/// (`UPDATE_SCHEMA=1` rewrites it after a change of the type).
+#[test]
+fn trajectory_schema_is_current() {
+    let schema = schemars::schema_for!(TrajectoryFile);
+    let text = serde_json::to_string_pretty(&schema).unwrap() + "\n";
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/trajectory.schema.json");
+    if std::env::var_os("UPDATE_SCHEMA").is_some() {
+        std::fs::write(&path, &text).unwrap();
+    }
+    let docs = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        docs == text,
+        "docs/trajectory.schema.json is not the schema of TrajectoryFile: run UPDATE_SCHEMA=1 cargo test -p craneplan --test planning"
+    );
+    // The schema names what the format documents.
+    for key in [
+        "format",
+        "planner",
+        "settings",
+        "validation",
+        "swing",
+        "stop_reason",
+        "via_points",
+        "vpsto",
+        "control_net",
+    ] {
+        assert!(text.contains(&format!("\"{key}\"")), "schema lacks {key}");
+    }
+}

@@ -136,7 +136,7 @@ impl ViaPointPolicy {
 }
 
 /// How a control-net rollout ends.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Horizon {
     /// Exactly this many steps (the expert's count, as in the thesis' evaluation).

@@ -45,7 +45,7 @@ impl RunControl<'_> {
 }
 
 /// Why a planner stopped: what kind of stop, and one line for people.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct StopReason {
     pub kind: StopKind,
     /// One line for people, e.g. "within tolerance after 212 steps".
@@ -66,7 +66,9 @@ impl std::fmt::Display for StopReason {
 
 /// Every way a planner run can end. The serialised names (`key`) are the trajectory
 /// file's `stop_reason` values (docs/TRAJECTORY_FORMAT.md).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 pub enum StopKind {
     /// Converged by the planner's own criterion (VP-STO: cost stalled with a
     /// collision-free best; iLQR: constraints and cost within tolerance).

@@ -52,7 +52,7 @@ use nalgebra::Vector3;
 use std::f64::consts::FRAC_PI_2;
 
 /// Which dynamics the passive joints follow in the replay.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PassiveModel {
     /// The discrete state equation (4.10) with the model's `Ts`: `q̈_na` from (4.9) at the
@@ -103,7 +103,7 @@ impl Default for SwingSettings {
 }
 
 /// What the swinging grapple does to a plan.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct SwingReport {
     /// No crane body touches an obstacle during the swinging motion nor while the grapple
     /// settles after it (dense checks of both).

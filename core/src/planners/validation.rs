@@ -12,7 +12,7 @@ pub const MIN_VALIDATION_POINTS: usize = 1000;
 
 /// Result of [`validate`]. Ratios are relative to the control-safe limits (1 = at the
 /// limit, > 1 = violated).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Validation {
     /// Points checked.
     pub points: usize,

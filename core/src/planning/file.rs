@@ -17,7 +17,7 @@ pub const TRAJECTORY_FORMAT: &str = "craneplan.trajectory/2";
 
 /// One trajectory file. Units SI; joint vectors in natural order (`q`, `qd`: q1..q7;
 /// `start_qa`, `goal_qa`, `u`, `via_points`: q1 q2 q3 q4 q7).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct TrajectoryFile {
     /// [`TRAJECTORY_FORMAT`].
     pub format: String,
@@ -58,7 +58,7 @@ pub struct TrajectoryFile {
 
 /// The trajectory file's `validation`: the dense check of the trajectory as planned and
 /// `swing`, that of the swing-aware replay.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct FileValidation {
     #[serde(flatten)]
     pub planned: Validation,
@@ -70,7 +70,7 @@ pub struct FileValidation {
 }
 
 /// Passive joints of the swing-aware replay per sample (rad, rad/s).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct SwingSamples {
     pub q5: Vec<f64>,
     pub q6: Vec<f64>,

@@ -3,7 +3,19 @@
 use crate::learning::features::Policy;
 
 /// Every planner craneplan has. Serialised (CLI values, JSON `planner`) by [`Planner::name`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Planner {
     /// Stochastic via-point optimisation with CMA-ES.

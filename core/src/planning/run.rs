@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 /// Settings of every planner (defaults: the thesis' Tables 4.2 and 4.3). Serialised into
 /// data sets and trajectory files; missing fields take their defaults, unknown ones are
 /// ignored (readers of a newer writer's file).
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct PlannerSettings {
     /// VP-STO, also the seed of its randomness (`vpsto.seed`).
@@ -83,7 +83,7 @@ pub enum NetworkChoice<'a> {
 }
 
 /// What a network planner ran with, for reports and the trajectory file.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct NetworkSummary {
     /// `shipped:<file>`, a path, or the name given with [`NetworkChoice::Loaded`].
     pub model: String,
@@ -115,7 +115,7 @@ impl NetworkSummary {
 }
 
 /// The planner-specific part of a result: its settings and the facts of the run.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanDetails {
     Vpsto {

@@ -35,7 +35,7 @@ pub const BUILTIN_SCENARIOS: [&str; 3] = ["none", "wall", "trees"];
 /// height = 2.0       # wall: metres, [0.3, 3.5]
 /// # trees: positions = [[x1, y1], [x2, y2]]   (metres, world frame)
 /// ```
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Free-form name (non-empty), used in reports and file names.
@@ -51,7 +51,7 @@ pub struct Scenario {
 }
 
 /// Obstacle kind and its parameters (`kind = "none" | "wall" | "trees"`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", from = "ObstaclesFile")]
 pub enum Obstacles {
     /// Truck only.
@@ -66,7 +66,7 @@ pub enum Obstacles {
 /// [`Obstacles`] as read from a file. serde ignores `deny_unknown_fields` for the unit
 /// variant of an internally tagged enum, so `kind = "none"` would accept any other key;
 /// the empty struct variant here refuses them like the other kinds.
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 enum ObstaclesFile {
     None {},

@@ -25,4 +25,6 @@ mod spec;
 
 pub use dir::DatasetDir;
 pub use shard::{METADATA_KEY, Record, ShardData, shard_file_name, unpack_metadata};
-pub use spec::{DATASET_FORMAT, DatasetError, DatasetSpec, Expert, Problem, ScenarioKind, tree_layout};
+pub use spec::{
+    DATASET_FORMAT, DatasetError, DatasetSpec, Expert, SampledProblem, ScenarioKind, tree_layout,
+};

@@ -150,9 +150,10 @@ pub enum DatasetError {
     Request(String),
 }
 
-/// One problem of a data set: its scenario (obstacles) and goal.
+/// One problem of a data set as sampled: its scenario (obstacles) and goal (checked
+/// into a planning problem by [`crate::planning::Problem::new`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Problem {
+pub struct SampledProblem {
     pub index: usize,
     pub scenario: Scenario,
     pub goal: ActuatedVector,
@@ -267,11 +268,11 @@ impl DatasetSpec {
 
     /// Problem `k`: its scenario and a goal sampled uniformly (with rejection) from the
     /// valid goals of that scene; `None` when no valid goal was found.
-    pub fn problem(&self, model: &Model, k: usize) -> Option<Problem> {
+    pub fn problem(&self, model: &Model, k: usize) -> Option<SampledProblem> {
         let scenario = self.scenario_of(model, k);
         let mut sampler = GoalSampler::new(model, &scenario.scene(), mix(self.seed, GOAL_STREAM, k as u64));
         let goal = sampler.sample().ok()?;
-        Some(Problem { index: k, scenario, goal })
+        Some(SampledProblem { index: k, scenario, goal })
     }
 
     /// One line naming what distinguishes data sets (for messages).

@@ -58,7 +58,7 @@ impl Default for CostWeights {
 }
 
 /// Solver settings.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct IlqrSettings {
     /// Horizon N (controls), steps of `model.sampling_time`.

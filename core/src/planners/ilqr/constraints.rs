@@ -53,7 +53,7 @@ impl ConstraintRow {
 }
 
 /// Margins of the constraints (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct ConstraintSettings {
     /// Required clearance to every obstacle but the truck's boxes, m.

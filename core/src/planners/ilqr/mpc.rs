@@ -20,7 +20,7 @@ use crate::scene::Scene;
 use web_time::Instant;
 
 /// When the MPC counts the goal as reached.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct GoalTolerance {
     /// max |q_i − q_goal,i| over all 7 joints (q5, q6 against their hanging values), rad/m.
@@ -89,7 +89,7 @@ impl Default for GoalTolerance {
 }
 
 /// MPC settings.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct MpcSettings {
     pub ilqr: IlqrSettings,

@@ -13,7 +13,7 @@ use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, Spline, crane_trajectory};
 
 /// Settings of the crane planner (defaults: thesis Table 4.2).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct VpstoSettings {
     /// Joints D (the 5 actuated ones; fixed).
