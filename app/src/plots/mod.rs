@@ -40,7 +40,7 @@ pub fn write_png_atomically(path: &Path, draw: impl FnOnce(&Path) -> Result<()>)
     register_font();
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp-{}.png", name.to_string_lossy(), std::process::id()));
+    let tmp = dir.join(format!("{}.png", craneplan::io::temporary_name(name)));
     let result = draw(&tmp).and_then(|()| {
         std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
     });

@@ -260,7 +260,7 @@ pub fn generate(
         report.rows += data.rows();
         progress(Progress::Shard { index: i });
     }
-    write_manifest(&ds)?;
+    write_settled_manifest(&ds)?;
     report.seconds = t0.elapsed().as_secs_f64();
     Ok(report)
 }
@@ -327,6 +327,33 @@ pub fn read_safetensors_metadata(path: &Path) -> Result<BTreeMap<String, String>
 
 /// Rebuild `manifest.json` of a data-set directory from its spec and shard headers.
 pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
+    let m = build_manifest(ds)?;
+    let text = serde_json::to_string_pretty(&m).expect("manifest serialises");
+    let path = ds.manifest_path();
+    crate::io::write_atomic(&path, text.as_bytes()).map_err(|source| DatasetError::Io { path, source })?;
+    Ok(m)
+}
+
+/// [`write_manifest`], then look at the shards again and rewrite it until the look agrees
+/// with what was written. Workers of one job that finish together race: worker A lists the
+/// shards, worker B writes its last shard and a complete manifest, and A's rename, coming
+/// later, would leave A's incomplete one. With the second look, the worker whose manifest
+/// rename is the last one saw every shard: any shard written after its look would be
+/// followed by that shard's writer's own (later) manifest rename. The set of shards only
+/// grows, so this ends after at most one more pass per shard.
+fn write_settled_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
+    let mut written = write_manifest(ds)?;
+    for _ in 0..=written.shards_total {
+        if build_manifest(ds)? == written {
+            break;
+        }
+        written = write_manifest(ds)?;
+    }
+    Ok(written)
+}
+
+/// The manifest of a data-set directory, from its spec and shard headers.
+pub fn build_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
     let spec = ds.spec()?;
     let mut m = Manifest {
         format: super::dataset::DATASET_FORMAT,
@@ -370,8 +397,5 @@ pub fn write_manifest(ds: &DatasetDir) -> Result<Manifest, DatasetError> {
         }
     }
     m.complete = m.missing_shards.is_empty();
-    let text = serde_json::to_string_pretty(&m).expect("manifest serialises");
-    let path = ds.manifest_path();
-    crate::io::write_atomic(&path, text.as_bytes()).map_err(|source| DatasetError::Io { path, source })?;
     Ok(m)
 }
