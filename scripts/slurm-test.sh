@@ -33,8 +33,14 @@ chmod 711 "$work"
 pids=()
 cleanup() {
   local rc=$?
-  if [ -n "${SLURM_CONF:-}" ] && [ -f "${SLURM_CONF}" ]; then
-    timeout 10 scancel --quiet --name=craneplan-gen >/dev/null 2>&1 || true
+  trap - TERM INT
+  # Jobs still in the cluster (an abort): cancelled while the daemons can still end them.
+  if [ -n "${SLURM_CONF:-}" ] && [ -f "${SLURM_CONF}" ] && [ -n "$(timeout 5 squeue -h 2>/dev/null)" ]; then
+    timeout 5 scancel --quiet --user="$(id -un)" 2>/dev/null || true
+    for _ in $(seq 50); do
+      [ -z "$(timeout 5 squeue -h 2>/dev/null)" ] && break
+      sleep 0.2
+    done
   fi
   # Daemons and workers this script started, newest first.
   for ((i = ${#pids[@]} - 1; i >= 0; i--)); do
@@ -43,6 +49,13 @@ cleanup() {
   for p in "${pids[@]}"; do
     timeout 10 tail --pid="$p" -f /dev/null 2>/dev/null || kill -9 "$p" 2>/dev/null || true
   done
+  # Slurm's step daemons detach from slurmd; any left (their jobs were not cancelled in
+  # time) carry this run's SLURM_CONF in their environment, which names them exactly.
+  if [ -n "${SLURM_CONF:-}" ]; then
+    local left=()
+    mapfile -t left < <(grep -lsF -- "SLURM_CONF=$SLURM_CONF" /proc/[0-9]*/environ | cut -d/ -f3 | grep -vx "$$")
+    [ ${#left[@]} -eq 0 ] || kill -9 "${left[@]}" 2>/dev/null || true
+  fi
   if [ "$rc" -ne 0 ] || [ "${SLURM_TEST_KEEP:-0}" = 1 ]; then
     echo "slurm-test: work folder kept: $work" >&2
   else
@@ -201,9 +214,12 @@ echo "slurm-test: one-node Slurm cluster up in $(($(date +%s) - t)) s ($(sinfo -
 # The documented recipe, 4 tasks of one CPU, waited for.
 t=$(date +%s)
 export CRANEPLAN=$bin
-if ! timeout "$limit" sbatch --wait --quiet --array=0-3 --cpus-per-task=1 --time=10 \
+# (In the background, waited for, so that an abort's trap runs at once.)
+timeout "$limit" sbatch --wait --quiet --array=0-3 --cpus-per-task=1 --time=10 \
   --chdir="$work/jobs" --output="$work/jobs/task-%a.out" \
-  "$recipe" "${gen_args[@]}" --out "$work/slurm"; then
+  "$recipe" "${gen_args[@]}" --out "$work/slurm" &
+pids+=($!)
+if ! wait $!; then
   show "$work"/jobs/task-*.out "$work/slurmctld.log" "$work/slurmd.log"
   fail "the Slurm job array (sbatch --wait, limit $limit s)"
 fi

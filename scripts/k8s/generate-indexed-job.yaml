@@ -32,8 +32,9 @@ spec:
         - name: generate
           image: REGISTRY/craneplan:TAG
           resources:
-            requests: { cpu: "8", memory: 2Gi }
-            limits: { memory: 4Gi }
+            # A worker holds one shard in memory: tens of MB (21 MB peak for VP-STO on 2 threads).
+            requests: { cpu: "8", memory: 256Mi }
+            limits: { memory: 1Gi }
           command: ["sh", "-c"]
           args:
             - >-
