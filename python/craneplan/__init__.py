@@ -1,0 +1,32 @@
+"""craneplan: learning-based motion planning for a hydraulic timber crane.
+
+The crane model, its kinematics and dynamics (:class:`Crane`), obstacle scenarios and
+collision queries (:class:`Scenario`) of the Rust core, with NumPy float64 arrays in and
+out. Joint vectors are in natural order q1..q7 (rad, q4 in m); actuated vectors are
+[q1, q2, q3, q4, q7]; positions are in the world frame (origin on the ground below the
+slewing axis, z up, x towards the truck's cab), m.
+"""
+
+from ._core import (
+    CORE_VERSION,
+    Crane,
+    CraneplanError,
+    IkError,
+    ModelError,
+    PlanError,
+    Scenario,
+    ScenarioError,
+    __version__,
+)
+
+__all__ = [
+    "CORE_VERSION",
+    "Crane",
+    "CraneplanError",
+    "IkError",
+    "ModelError",
+    "PlanError",
+    "Scenario",
+    "ScenarioError",
+    "__version__",
+]
