@@ -128,6 +128,28 @@ impl Crane {
         Ok(out.into_pyarray(py))
     }
 
+    /// Seconds per call of the Rust work behind `fk` (forward kinematics and the gripper
+    /// point, no Python in between), the best of `repeats` timed loops of `n` calls: the
+    /// baseline of the per-call overhead figure in README.md.
+    #[pyo3(signature = (q, n = 100_000, repeats = 5))]
+    fn _time_fk(&mut self, py: Python<'_>, q: ArrayIn1<'_>, n: usize, repeats: usize) -> PyResult<f64> {
+        let q: JointVector = vector(&q, "q", Q)?;
+        let (model, data) = (&self.model, &mut self.data);
+        Ok(py.detach(|| {
+            (0..repeats.max(1))
+                .map(|_| {
+                    let t0 = std::time::Instant::now();
+                    for _ in 0..n {
+                        let q = std::hint::black_box(q);
+                        kinematics::forward_kinematics(model, data, &q);
+                        std::hint::black_box(kinematics::gripper_position(model, data));
+                    }
+                    t0.elapsed().as_secs_f64() / n.max(1) as f64
+                })
+                .fold(f64::INFINITY, f64::min)
+        }))
+    }
+
     /// World placements of the DH frames K0..K12 as homogeneous transforms, shape (13, 4, 4).
     fn dh_frames<'py>(&mut self, py: Python<'py>, q: ArrayIn1<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let q: JointVector = vector(&q, "q", Q)?;
