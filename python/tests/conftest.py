@@ -50,7 +50,10 @@ def cli():
     """Run the CLI with arguments; skips when no binary is built (set CRANEPLAN_BIN)."""
     binary = cli_binary()
     if binary is None:
-        pytest.skip("no craneplan binary: build it (cargo build) or set CRANEPLAN_BIN")
+        why = "no craneplan binary: build it (cargo build) or set CRANEPLAN_BIN"
+        if os.environ.get("CRANEPLAN_REQUIRE_CLI"):
+            pytest.fail(why)
+        pytest.skip(why)
 
     def run(*args):
         done = subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True)
