@@ -167,7 +167,11 @@ impl Crane {
     }
 
     /// Jacobian d(gripper point)/dq in the world frame, shape (3, 7) (m/rad, m/m for q4).
-    fn gripper_jacobian<'py>(&mut self, py: Python<'py>, q: ArrayIn1<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn gripper_jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: ArrayIn1<'py>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q: JointVector = vector(&q, "q", Q)?;
         kinematics::forward_kinematics(&self.model, &mut self.data, &q);
         Ok(matrix(py, &kinematics::gripper_jacobian(&self.model, &self.data)))
@@ -180,7 +184,12 @@ impl Crane {
     }
 
     /// Bias forces C(q, q̇) q̇ + g(q) of (4.4) by RNEA, without friction, shape (7,) (N m, N for q4).
-    fn bias<'py>(&mut self, py: Python<'py>, q: ArrayIn1<'py>, qd: ArrayIn1<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn bias<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: ArrayIn1<'py>,
+        qd: ArrayIn1<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q: JointVector = vector(&q, "q", Q)?;
         let qd: JointVector = vector(&qd, "qd", QD)?;
         Ok(array1(py, dynamics::bias(&self.model, &mut self.data, &q, &qd).as_slice()))
@@ -194,7 +203,12 @@ impl Crane {
 
     /// One step of the discrete dynamics (4.10): state `x` (14,) = [q, q̇], control `u` (5,)
     /// = accelerations of q1, q2, q3, q4, q7, held for Ts; returns the next state (14,).
-    fn step<'py>(&mut self, py: Python<'py>, x: ArrayIn1<'py>, u: ArrayIn1<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: ArrayIn1<'py>,
+        u: ArrayIn1<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let x: State = vector(&x, "x", X)?;
         let u: ActuatedVector = vector(&u, "u", U)?;
         Ok(array1(py, dynamics::step(&self.model, &mut self.data, &x, &u).as_slice()))
@@ -202,7 +216,12 @@ impl Crane {
 
     /// Steps of (4.10) from `x0` (14,) under the controls `U` (n, 5): states (n + 1, 14),
     /// the first being `x0`.
-    fn rollout<'py>(&mut self, py: Python<'py>, x0: ArrayIn1<'py>, u: ArrayIn2<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn rollout<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: ArrayIn1<'py>,
+        u: ArrayIn2<'py>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let mut x: State = vector(&x0, "x0", X)?;
         let controls: Vec<ActuatedVector> = rows(&u, "U", U)?;
         let mut states = Vec::with_capacity(controls.len() + 1);

@@ -36,6 +36,11 @@ impl Scenario {
         Ok(Scenario { scenario, checker: None })
     }
 
+    /// A scenario as recorded in a file, not re-validated.
+    pub fn unchecked(scenario: scene::Scenario) -> Scenario {
+        Scenario { scenario, checker: None }
+    }
+
     /// The model to use: `crane`'s, or the shipped one; the scenario is re-validated
     /// against a crane other than the shipped one (its limits may differ).
     pub fn model_for(&self, crane: Option<&Crane>) -> PyResult<Arc<Model>> {
