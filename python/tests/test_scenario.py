@@ -96,7 +96,7 @@ def test_check_agrees_with_the_cli(cli, crane, tmp_path):
     path = tmp_path / "wall.toml"
     s.save(path)
     q = crane.equilibrium(crane.ik((2.75, 3.2, 1.0)))
-    theirs = json.loads(cli("check", "--scenario", path, "--q", ",".join(repr(v) for v in q), "--json"))
+    theirs = json.loads(cli("check", "--scenario", path, "--q", ",".join(repr(float(v)) for v in q), "--json"))
     ours = s.check(q)
     assert ours["collision"] == theirs["collision"]
     assert ours["depth"] == pytest.approx(theirs["depth"], abs=1e-12)
