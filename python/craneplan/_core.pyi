@@ -25,6 +25,10 @@ __all__ = [
     "ScenarioError",
     "IkError",
     "PlanError",
+    "Trajectory",
+    "plan",
+    "planners",
+    "shipped_network",
 ]
 
 _Array = npt.NDArray[np.float64]
@@ -172,3 +176,93 @@ class Scenario:
     def distances(self, q: _ArrayLike, crane: Crane | None = None) -> _Array:
         """(n_pairs,) signed distances, m, in the order of check()'s pairs."""
     def collision_free(self, q: _ArrayLike, crane: Crane | None = None) -> bool: ...
+
+@type_check_only
+class Validation(TypedDict):
+    points: int
+    collision_free: bool
+    min_clearance: float
+    """Smallest signed distance over all pairs and points, m (negative = penetration)."""
+    max_position_violation: float
+    max_velocity_ratio: float
+    max_acceleration_ratio: float
+    goal_error: float
+    """Distance of the final gripper point (grapple hanging) from the goal's, m."""
+
+@final
+class Trajectory:
+    """A planned, validated trajectory: the trajectory file `craneplan plan --out` writes.
+    Arrays are read-only."""
+
+    @staticmethod
+    def load(path: _Path) -> Trajectory: ...
+    def save(self, path: _Path) -> None: ...
+    def to_json(self) -> str: ...
+    def __len__(self) -> int: ...
+    @property
+    def planner(self) -> str: ...
+    @property
+    def t(self) -> _Array:
+        """(n,) sample times k * dt, s."""
+    @property
+    def q(self) -> _Array:
+        """(n, 7) joint positions."""
+    @property
+    def qd(self) -> _Array:
+        """(n, 7) joint velocities."""
+    @property
+    def u(self) -> _Array | None:
+        """(n - 1, 5) controls (iLQR-MPC, control net), else None."""
+    @property
+    def via_points(self) -> _Array | None:
+        """(k, 5) via-points (VP-STO, via-point net), else None."""
+    @property
+    def dt(self) -> float: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def compute_time_s(self) -> float: ...
+    @property
+    def stop_reason(self) -> str: ...
+    @property
+    def stop_detail(self) -> str: ...
+    @property
+    def final_energy(self) -> float: ...
+    @property
+    def validation(self) -> Validation: ...
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The planner's settings and the facts of its run, as in the file."""
+    @property
+    def scenario(self) -> Scenario: ...
+    @property
+    def start_qa(self) -> _Array: ...
+    @property
+    def goal_qa(self) -> _Array: ...
+    @property
+    def goal_gripper(self) -> _Array:
+        """(3,) gripper point of the goal, m."""
+
+def plan(
+    scenario: Scenario,
+    goal: _ArrayLike,
+    planner: str = "vpsto",
+    seed: int | None = None,
+    *,
+    q7: float = 0.0,
+    start: _ArrayLike | None = None,
+    settings: dict[str, Any] | None = None,
+    network: _Path | None = None,
+    crane: Crane | None = None,
+) -> Trajectory:
+    """Plan from the scenario's start (or `start` (5,)) to `goal`: a gripper position (3,),
+    m, solved by IK with rotator angle q7, or actuated joints (5,). planner: one of
+    planners(). seed: VP-STO's seed. settings: overrides of the planner settings.
+    network: a network file for the network planners (default: the shipped one). Releases
+    the GIL while planning; Ctrl-C cancels."""
+
+def planners() -> list[str]:
+    """The planner names plan() accepts."""
+
+def shipped_network(policy: Literal["via-point", "control"], kind: Literal["none", "wall", "trees"]) -> tuple[str, bytes]:
+    """(file name, safetensors bytes) of the network shipped for a policy and scenario kind."""

@@ -7,6 +7,7 @@
 mod convert;
 mod crane;
 mod errors;
+mod plan;
 mod scenario;
 
 use pyo3::prelude::*;
@@ -18,6 +19,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CORE_VERSION", craneplan::VERSION)?;
     m.add_class::<crane::Crane>()?;
     m.add_class::<scenario::Scenario>()?;
+    m.add_class::<plan::Trajectory>()?;
+    m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::planners, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::shipped_network, m)?)?;
     m.add("CraneplanError", py.get_type::<errors::CraneplanError>())?;
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
     m.add("ScenarioError", py.get_type::<errors::ScenarioError>())?;

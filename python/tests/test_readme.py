@@ -17,7 +17,8 @@ def test_readme_examples_run(tmp_path):
         namespace: dict = {}
         for block in blocks:
             # files the examples write go to a temporary folder
-            block = block.replace('"my-wall.toml"', repr(str(tmp_path / "my-wall.toml")))
+            for name in ('"my-wall.toml"', '"traj.json"'):
+                block = block.replace(name, repr(str(tmp_path / name.strip('"'))))
             exec(compile(block, "README.md", "exec"), namespace)
     finally:
         os.chdir(cwd)
