@@ -162,8 +162,9 @@ def test_ctrl_c_cancels_a_running_plan(wall):
     assert time.perf_counter() - start < 10.0
 
 
-def test_trajectory_files_of_the_cli_load_and_match(cli, wall, plans, tmp_path):
-    for planner in ("vpsto-net", "oc-net", "vpsto"):
+def test_trajectory_files_of_the_cli_load_and_match(cli, plans, tmp_path):
+    # the networks: the CLI's debug build plans them in a second (the experts take a minute)
+    for planner in ("vpsto-net", "oc-net"):
         path = tmp_path / f"cli-{planner}.json"
         cli("plan", "--scenario", "wall", "--wall-height", "1.75", "--goal-xyz", "2.5,5,1",
             "--planner", planner, "--seed", "1", "--out", path)
@@ -174,3 +175,19 @@ def test_trajectory_files_of_the_cli_load_and_match(cli, wall, plans, tmp_path):
         for doc in (a, b):
             doc.pop("compute_time_s")
         assert a == b
+
+
+def test_the_cli_reads_trajectory_files_written_here(cli, plans, tmp_path):
+    args = []
+    for planner in ("vpsto", "ilqr"):
+        path = tmp_path / f"py-{planner}.json"
+        plans[planner].save(path)
+        args += ["--trajectory", path]
+    out = json.loads(cli("--json", "record", *args, "--out", tmp_path / "py.rrd"))
+    assert [r["planner"] for r in out["runs"]] == ["vpsto", "ilqr"]
+    for run in out["runs"]:
+        tr = plans[run["planner"]]
+        assert run["samples"] == len(tr) and run["duration"] == tr.duration
+        assert run["collision_free"] == tr.validation["collision_free"]
+        np.testing.assert_array_equal(run["goal_qa"], tr.goal_qa)
+    assert (tmp_path / "py.rrd").stat().st_size > 0
