@@ -19,6 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::Duration;
 
 fn problem_error(e: &ProblemError) -> PyErr {
@@ -128,25 +129,36 @@ pub fn plan(
     let cancel = AtomicBool::new(false);
     let result = py.detach(|| {
         std::thread::scope(|scope| {
-            let worker = scope.spawn(|| {
-                let control = RunControl { cancel: Some(&cancel), progress: None };
-                let outcome = planning::plan(&model, kind, &problem, &settings, network, &control)?;
-                let mut checker = CollisionChecker::new(&model, &problem.scenario.scene());
-                let metrics = outcome.metrics(&model, &problem, &mut checker);
-                Ok::<_, planning::PlanError>(TrajectoryFile::new(&problem, &outcome, &metrics))
+            let (done, finished) = mpsc::channel();
+            let (model, problem, settings, cancel) = (&*model, &problem, &settings, &cancel);
+            scope.spawn(move || {
+                let run = || {
+                    let control = RunControl { cancel: Some(cancel), progress: None };
+                    let outcome = planning::plan(model, kind, problem, settings, network, &control)?;
+                    let mut checker = CollisionChecker::new(model, &problem.scenario.scene());
+                    let metrics = outcome.metrics(model, problem, &mut checker);
+                    Ok::<_, planning::PlanError>(TrajectoryFile::new(problem, &outcome, &metrics))
+                };
+                let _ = done.send(run());
             });
             // Python signals (Ctrl-C) are checked while the planner runs; one cancels it.
             let mut interrupted = None;
-            while !worker.is_finished() {
-                std::thread::sleep(Duration::from_millis(20));
-                if interrupted.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    cancel.store(true, Ordering::Relaxed);
-                    interrupted = Some(e);
+            let file = loop {
+                match finished.recv_timeout(Duration::from_millis(20)) {
+                    Ok(file) => break file,
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if interrupted.is_none()
+                            && let Err(e) = Python::attach(|py| py.check_signals())
+                        {
+                            cancel.store(true, Ordering::Relaxed);
+                            interrupted = Some(e);
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        return Err(errors::PlanError::new_err("the planner panicked"));
+                    }
                 }
-            }
-            let file = worker.join().map_err(|_| errors::PlanError::new_err("the planner panicked"))?;
+            };
             match interrupted {
                 Some(e) => Err(e),
                 None => file.map_err(|e| errors::PlanError::new_err(message(&e))),

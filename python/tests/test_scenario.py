@@ -105,3 +105,11 @@ def test_check_agrees_with_the_cli(cli, crane, tmp_path):
     ]
     for a, b in zip(ours["pairs"], theirs["pairs"]):
         assert a["distance"] == pytest.approx(b["distance"], abs=1e-12)
+
+
+def test_queries_with_a_crane_loaded_from_its_files(crane):
+    loaded = craneplan.Crane(ASSETS / "crane" / "crane.toml")
+    s = craneplan.Scenario.wall(2.0)
+    q = crane.equilibrium(crane.ik((2.75, 3.2, 1.0)))
+    np.testing.assert_array_equal(s.distances(q, crane=loaded), s.distances(q))
+    assert s.check(q, crane=loaded)["collision"] is True
