@@ -8,9 +8,14 @@ import timeit
 import craneplan
 
 
-def test_stubs_match_the_extension():
+def test_stubs_match_the_extension(tmp_path):
+    # from an empty folder: `python -m` puts the working directory first on sys.path, and
+    # python/ holds the sources (python/craneplan without the extension)
     done = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "craneplan._core"], capture_output=True, text=True
+        [sys.executable, "-m", "mypy.stubtest", "craneplan._core"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert done.returncode == 0, done.stdout + done.stderr
 

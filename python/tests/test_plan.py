@@ -154,11 +154,16 @@ def test_planning_releases_the_gil(wall):
 
 
 def test_ctrl_c_cancels_a_running_plan(wall):
+    # a search that would take half a minute: no stall criterion, one search, 5000 generations
+    long = {"vpsto": {"max_iterations": 5000, "stall_iterations": 5000, "restarts": 0}}
     timer = threading.Timer(0.2, _thread.interrupt_main)
     start = time.perf_counter()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        craneplan.plan(wall, GOAL, planner="vpsto", settings={"vpsto": {"max_iterations": 100_000}})
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            craneplan.plan(wall, GOAL, planner="vpsto", settings=long)
+    finally:
+        timer.cancel()
     assert time.perf_counter() - start < 10.0
 
 
