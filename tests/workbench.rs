@@ -234,8 +234,25 @@ fn compare_an_expert_with_the_network() {
     let spec = s.scene_spec();
     assert!((gripper(&m, &spec.cranes[0].0) - gripper(&m, &spec.cranes[1].0)).norm() > 0.01);
     assert_ne!(spec.cranes[0].1, spec.cranes[1].1, "each crane in its own colour");
+    // Simulate swing: the cranes play the swing-aware replay: the same actuated joints,
+    // the grapple swinging (VP-STO plans it hanging, so q5 or q6 differ part-way).
+    let hanging = spec.cranes.clone();
+    s.simulate_swing = true;
+    let swinging = s.scene_spec().cranes;
+    for ((qh, _), (qs, _)) in hanging.iter().zip(&swinging) {
+        for &j in &ACTUATED {
+            assert!((qh[j] - qs[j]).abs() < 1e-9, "actuated joints as planned");
+        }
+    }
+    let swing_of =
+        |k: usize| (hanging[k].0[4] - swinging[k].0[4]).abs().max((hanging[k].0[5] - swinging[k].0[5]).abs());
+    assert!(swing_of(0) > 1e-3, "the VP-STO grapple swings part-way: {}", swing_of(0));
+    let sw = s.result(Planner::Vpsto).unwrap().metrics.as_ref().unwrap().swing.as_ref().unwrap();
+    assert!(sw.report.max_swing_rad > 0.0 && sw.report.max_swing_rad.is_finite());
+    s.simulate_swing = false;
     h.run();
     assert!(h.query_by_label("grapple energy left").is_some(), "metrics table shown");
+    assert!(h.query_by_label("… grapple swinging").is_some(), "swing-aware verdict shown");
     assert!(h.query_by_label("q2 boom rate [rad/s]").is_some(), "velocity plots shown");
     snapshot(&mut h, "workbench_compare");
 }

@@ -161,6 +161,8 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
     config.seed = args.seed;
     config.learning_rate = args.lr;
     config.split = split;
+    // The region of the training data, recorded in the network file (plans outside it are flagged).
+    config.domain = craneplan::learning::TrainingDomain::of_shards(&shards.files).context("--data")?;
     config.optimizer = match args.optimizer {
         OptimizerArg::Adam => Optimizer::Adam,
         OptimizerArg::Sgd => Optimizer::Sgd,

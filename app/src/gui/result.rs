@@ -57,8 +57,16 @@ impl PlanResult {
             Some(m) => format!("IN COLLISION (depth {:.3} m)", -m.validation.min_clearance),
             None => "validating...".into(),
         };
+        let swing = match self.metrics.as_ref().map(|m| &m.swing) {
+            Some(Ok(s)) if !s.report.collision_free => ", IN COLLISION with the grapple swinging",
+            _ => "",
+        };
+        let domain = match o.in_training_domain() {
+            Some(false) => " (outside the net's training region)",
+            _ => "",
+        };
         format!(
-            "{:.2} s motion in {}, {verdict}, stopped: {}",
+            "{:.2} s motion in {}, {verdict}{swing}, stopped: {}{domain}",
             o.trajectory.duration(),
             format_seconds(o.compute_time_s),
             o.stop.kind.key()

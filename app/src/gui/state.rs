@@ -110,6 +110,9 @@ pub struct State {
     pub scene_problem: Option<(String, Option<usize>)>,
     pub camera: Camera,
     pub show_collision: bool,
+    /// Play the plans with the grapple swinging (the swing-aware replay) instead of as
+    /// planned; changes only VP-STO's and the via-point net's, the others are dynamic.
+    pub simulate_swing: bool,
     /// At most one result per planner.
     pub results: Vec<PlanResult>,
     /// Bumped whenever the planning problem (obstacles, goal) changes; results planned
@@ -161,6 +164,7 @@ impl State {
             scene_problem: None,
             camera: Camera::preset(ViewPreset::Iso),
             show_collision: false,
+            simulate_swing: false,
             results: Vec::new(),
             problem_revision: 0,
             live_networks: true,
@@ -551,6 +555,16 @@ impl State {
         self.revision += 1;
     }
 
+    /// The trajectory the view plays for `r`: as planned, or with the grapple swinging
+    /// ([`State::simulate_swing`], once the result is validated).
+    pub fn shown_trajectory<'a>(&self, r: &'a PlanResult) -> &'a craneplan::planners::Trajectory {
+        let swinging = r.metrics.as_ref().and_then(|m| m.swing.as_ref().ok()).map(|s| &s.trajectory);
+        match swinging {
+            Some(t) if self.simulate_swing => t,
+            _ => &r.outcome.trajectory,
+        }
+    }
+
     /// Longest trajectory shown, s (the timeline's end).
     pub fn playback_end(&self) -> f64 {
         self.results.iter().map(|r| r.outcome.trajectory.duration()).fold(0.0, f64::max)
@@ -568,7 +582,7 @@ impl State {
             cranes: self
                 .results
                 .iter()
-                .map(|r| (r.outcome.trajectory.sample(t).0, crane_color(r.planner)))
+                .map(|r| (self.shown_trajectory(r).sample(t).0, crane_color(r.planner)))
                 .collect(),
             ghost_q: self.goal.qa.map(|qa| hanging_configuration(m, &qa)),
             goal: Some((self.goal.reached.unwrap_or(self.goal.target), self.goal.problem.is_none())),

@@ -1,12 +1,16 @@
-//! The results side by side: duration, collision-free, minimum clearance, goal error,
+//! The results side by side: duration, collision-free with the grapple as planned and
+//! swinging (the swing-aware replay), its largest swing and settling time, minimum clearance, goal error,
 //! remaining grapple energy, worst limit ratios and compute time — the same numbers as
 //! `craneplan plan --json` (`craneplan::planning::Metrics`).
 
 use crate::gui::state::{PlanResult, State, egui_color, format_seconds, planner_color};
 
-const ROWS: [&str; 9] = [
+const ROWS: [&str; 12] = [
     "duration [s]",
     "collision-free",
+    "… grapple swinging",
+    "max swing [rad]",
+    "settles after [s]",
     "min clearance [m]",
     "goal error [m]",
     "grapple energy left",
@@ -21,20 +25,24 @@ fn cell(r: &PlanResult, row: usize) -> String {
     let Some(m) = &r.metrics else {
         return match row {
             0 => format!("{t:.2}"),
-            8 => format_seconds(r.outcome.compute_time_s),
+            11 => format_seconds(r.outcome.compute_time_s),
             _ => "...".into(),
         };
     };
     let v = &m.validation;
+    let swing = m.swing.as_ref().ok().map(|s| &s.report);
     match row {
         0 => format!("{t:.2}"),
         1 => if v.collision_free { "yes" } else { "NO" }.into(),
-        2 => fixed(v.min_clearance, 3),
-        3 => fixed(v.goal_error, 3),
-        4 => fixed(m.final_energy, 3),
-        5 => format!("{:.2}", v.max_velocity_ratio),
-        6 => format!("{:.2}", v.max_acceleration_ratio),
-        7 => format!("{:.3}", v.max_position_violation),
+        2 => swing.map_or("n/a".into(), |s| if s.collision_free { "yes" } else { "NO" }.into()),
+        3 => swing.map_or("n/a".into(), |s| format!("{:.2}", s.max_swing_rad)),
+        4 => swing.map_or("n/a".into(), |s| s.settle_time_s.map_or("> cap".into(), |t| format!("{t:.1}"))),
+        5 => fixed(v.min_clearance, 3),
+        6 => fixed(v.goal_error, 3),
+        7 => fixed(m.final_energy, 3),
+        8 => format!("{:.2}", v.max_velocity_ratio),
+        9 => format!("{:.2}", v.max_acceleration_ratio),
+        10 => format!("{:.3}", v.max_position_violation),
         _ => format_seconds(r.outcome.compute_time_s),
     }
 }
@@ -44,10 +52,11 @@ fn bad(r: &PlanResult, row: usize) -> bool {
     let Some(m) = &r.metrics else { return false };
     let v = &m.validation;
     match row {
-        1 | 2 => !v.collision_free,
-        5 => v.max_velocity_ratio > 1.0,
-        6 => v.max_acceleration_ratio > 1.0,
-        7 => v.max_position_violation > 0.0,
+        1 | 5 => !v.collision_free,
+        2 => !m.swing.as_ref().is_ok_and(|s| s.report.collision_free),
+        8 => v.max_velocity_ratio > 1.0,
+        9 => v.max_acceleration_ratio > 1.0,
+        10 => v.max_position_violation > 0.0,
         _ => false,
     }
 }

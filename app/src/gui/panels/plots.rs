@@ -61,7 +61,7 @@ fn joint_plot(
         .results
         .iter()
         .map(|r| {
-            let t = &r.outcome.trajectory;
+            let t = state.shown_trajectory(r);
             let step = t.len().div_ceil(MAX_POINTS).max(1);
             let pts = (0..t.len())
                 .step_by(step)
