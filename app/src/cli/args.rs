@@ -28,10 +28,7 @@ pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = Planner>
         .map(|s| Planner::from_name(&s).expect("PossibleValuesParser passes only listed names"))
 }
 
-pub const Q_NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
-pub const QD_NAMES: [&str; 7] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
-pub const QA_NAMES: [&str; 5] = ["q1", "q2", "q3", "q4", "q7"];
-pub const U_NAMES: [&str; 5] = ["u1", "u2", "u3", "u4", "u7"];
+pub use craneplan::model::{QA_NAMES, QD_NAMES, Q_NAMES, U_NAMES};
 
 #[cfg(test)]
 mod tests {

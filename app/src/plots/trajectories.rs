@@ -13,7 +13,7 @@ pub struct Example<'a> {
     pub expert: &'a Trajectory,
 }
 
-const NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
+use craneplan::model::Q_NAMES as NAMES;
 
 /// Value of joint `j` as plotted: degrees, q4 in metres.
 fn shown(j: usize, v: f64) -> f64 {

@@ -50,9 +50,7 @@ pub const APP_ID: &str = "craneplan";
 /// Name of the timeline every trajectory is on (seconds from its start).
 pub const TIMELINE: &str = "time";
 
-const Q_NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
-const QD_NAMES: [&str; 7] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
-const U_NAMES: [&str; 5] = ["u1", "u2", "u3", "u4", "u7"];
+use craneplan::model::{QD_NAMES, Q_NAMES, U_NAMES};
 
 /// One planner run to record.
 #[derive(Clone, Debug)]

@@ -8,7 +8,7 @@
 use super::mesh::Mesh;
 use craneplan::Model;
 use craneplan::collision::{CollisionChecker, CollisionOptions};
-use craneplan::kinematics::{dh_frames, forward_kinematics, gripper_position};
+use craneplan::kinematics::dh_frames;
 use craneplan::model::{Data, JointVector};
 use craneplan::scene::{
     ObstacleKind, ObstacleShape, Obstacles, Scene, TREE_AREA_X, TREE_AREA_Y, TREE_HEIGHT, TREE_RADIUS,
@@ -91,16 +91,7 @@ impl SceneMesh {
     }
 }
 
-/// Gripper points (world, m) along a sequence of configurations.
-pub fn gripper_path(model: &Model, qs: &[JointVector]) -> Vec<V3> {
-    let mut data = Data::new(model);
-    qs.iter()
-        .map(|q| {
-            forward_kinematics(model, &mut data, q);
-            gripper_position(model, &data)
-        })
-        .collect()
-}
+pub use craneplan::kinematics::gripper_path;
 
 pub fn build(model: &Model, spec: &SceneSpec) -> SceneMesh {
     let mut out = SceneMesh::default();

@@ -14,7 +14,7 @@ use crate::scene::ObstacleKind;
 const COARSE_OVERLAP_DEPTH: u32 = 3;
 
 /// Collision severity of one trajectory (world frame, metres).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollisionSummary {
     /// Points checked (evenly in time, at least [`MIN_VALIDATION_POINTS`] and every sample).
     pub points: usize,

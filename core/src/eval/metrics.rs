@@ -24,7 +24,7 @@ pub fn relative_duration(net_s: f64, expert_s: f64) -> Option<f64> {
 /// the excess of a joint position over its limit divided by that joint's permissible
 /// range, the excess of a speed or a control over its maximum divided by that maximum.
 /// 0 = every value within its limit; 0.026 = 2.6 % over.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LimitViolations {
     /// max over joints and time of `max(0, q − q_max, q_min − q) / (q_max − q_min)`.
     pub joint: f64,
@@ -92,7 +92,7 @@ pub fn limit_violations(limits: &Limits, traj: &Trajectory) -> LimitViolations {
 }
 
 /// How far a trajectory's end state is from its goal (thesis Figs. 4.12–4.14).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GoalErrors {
     /// Distance of the final gripper point from the goal's (grapple hanging), m.
     pub gripper: f64,

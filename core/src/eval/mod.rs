@@ -1,25 +1,37 @@
 //! Evaluation of the learned planners against their experts (thesis §4.2, SPEC §6): the
 //! metrics as functions of trajectories, a test set's problems with their expert
-//! solutions, and the per-trajectory record and summary behind `craneplan eval`.
+//! solutions, and the study behind `craneplan eval` and `craneplan sweep`.
 //!
-//! - [`stats`]: quantiles, medians, the thesis' box-plot statistics;
+//! - [`stats`]: quantiles, medians, the thesis' box-plot statistics, Wilson intervals;
 //! - [`metrics`]: collision rate, relative duration, limit violations normalised as in
 //!   §4.2.1, goal errors (gripper, per joint, remaining grapple energy);
 //! - [`collisions`]: dense collision check with penetration depth and overlap volume;
 //! - [`test_set`]: reading a test set (`craneplan generate` shards) and rebuilding the
 //!   expert trajectories;
-//! - [`record`]: one trajectory's metrics, CSV, and the summary of a test set.
+//! - [`per_problem`]: all metrics of one problem's network trajectory, and their CSV;
+//! - [`summary`]: the summary over a test set (medians, rates with intervals);
+//! - [`study`]: a test set re-planned with a network and measured; the expert re-run;
+//! - [`report`]: the study's result as one value, rendered as Markdown, CSV and JSON.
 
 pub mod collisions;
 pub mod metrics;
-pub mod record;
+pub mod per_problem;
+pub mod report;
 pub mod stats;
+pub mod study;
+pub mod summary;
 pub mod test_set;
 
 pub use collisions::{CollisionSummary, collision_summary};
 pub use metrics::{
     GoalErrors, LimitViolations, collision_rate, goal_errors, limit_violations, relative_duration,
 };
-pub use record::{Summary, TrajectoryMetrics, evaluate, to_csv};
-pub use stats::{BoxStats, mean, median, quantile};
+pub use per_problem::{TrajectoryMetrics, measure, to_csv};
+pub use report::{Figure, NetworkFacts, RecordingFacts, Report};
+pub use stats::{BoxStats, Z95, mean, median, quantile, wilson_interval};
+pub use study::{
+    EvaluatedProblem, ExpertRerun, StudyError, evaluate_test_set, example_problems, network_planner,
+    planning_problem, rerun_expert,
+};
+pub use summary::{Exceeded, Summary};
 pub use test_set::{ExpertRecord, TestProblem, TestSet, TestSetError};

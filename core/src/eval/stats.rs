@@ -1,6 +1,6 @@
 //! Summary statistics of per-trajectory values: the thesis' box plots (median line, box
 //! from the first to the third quartile, whiskers at the furthest values within 1.5·IQR,
-//! the rest outliers) and plain means.
+//! the rest outliers), plain means, and the Wilson score interval of a rate.
 
 /// The `p`-quantile (`0 ≤ p ≤ 1`) of `sorted` (ascending, finite), linear interpolation
 /// between closest ranks — numpy's and matplotlib's default, so our boxes match the ones
@@ -80,6 +80,27 @@ impl BoxStats {
     }
 }
 
+/// The standard normal quantile of a two-sided 95 % interval.
+pub const Z95: f64 = 1.959_963_984_540_054;
+
+/// Wilson's score interval of a binomial proportion (Wilson 1927; "method 3" of Newcombe
+/// 1998): `successes` of `n`, `z` the normal quantile (95 %: [`Z95`]). Unlike the
+/// normal-approximation interval it stays inside [0, 1] and does not collapse to a point
+/// at 0 or `n` successes, which the small test sets of a study often give. `[0, 1]` for
+/// `n = 0` (nothing measured).
+pub fn wilson_interval(successes: usize, n: usize, z: f64) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let (k, n) = (successes.min(n) as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denom;
+    let half = z / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,5 +134,29 @@ mod tests {
         assert_eq!((b.q1, b.q3, b.whisker_low, b.whisker_high), (2.0, 2.0, 2.0, 2.0));
         assert!(b.outliers.is_empty());
         assert!(BoxStats::of(&[f64::NAN]).is_none());
+    }
+
+    #[test]
+    fn wilson_intervals_match_the_published_ones() {
+        // Newcombe (1998), Stat. Med. 17:857, Table I, method 3 (Wilson score), 95 %.
+        for (k, n, lo, hi) in [
+            (81, 263, 0.2553, 0.3662),
+            (15, 148, 0.0624, 0.1605),
+            (0, 20, 0.0, 0.1611),
+            (1, 29, 0.0061, 0.1718),
+        ] {
+            let [l, h] = wilson_interval(k, n, Z95);
+            assert!((l - lo).abs() < 5e-5 && (h - hi).abs() < 5e-5, "{k}/{n}: [{l}, {h}]");
+        }
+        // Closed forms at the ends: 0 of n gives [0, z²/(n+z²)], n of n its mirror; half
+        // the trials succeeding gives an interval symmetric about 1/2.
+        let z2 = Z95 * Z95;
+        let [l, h] = wilson_interval(0, 10, Z95);
+        assert!(l.abs() < 1e-12 && (h - z2 / (10.0 + z2)).abs() < 1e-12, "[{l}, {h}]");
+        let [l, h] = wilson_interval(10, 10, Z95);
+        assert!((l - 10.0 / (10.0 + z2)).abs() < 1e-12 && (h - 1.0).abs() < 1e-12, "[{l}, {h}]");
+        let [l, h] = wilson_interval(5, 10, Z95);
+        assert!((l + h - 1.0).abs() < 1e-12 && (l - 0.2366).abs() < 5e-5, "[{l}, {h}]");
+        assert_eq!(wilson_interval(0, 0, Z95), [0.0, 1.0]);
     }
 }

@@ -89,6 +89,17 @@ pub fn gripper_position<T: Real>(model: &Model, data: &Data<T>) -> Vector3<T> {
     frame_placement(model, data, model.dh_frames[8]).trans
 }
 
+/// Gripper points (world, m) along a sequence of configurations.
+pub fn gripper_path(model: &Model, qs: &[JointVector]) -> Vec<Vector3<f64>> {
+    let mut data = Data::new(model);
+    qs.iter()
+        .map(|q| {
+            forward_kinematics(model, &mut data, q);
+            gripper_position(model, &data)
+        })
+        .collect()
+}
+
 /// Jacobian `d p / d q` of a point `p` (world, metres) rigidly attached to `body` (or to the
 /// world for `None`), after [`forward_kinematics`]. Columns in natural joint order.
 pub fn point_jacobian(

@@ -24,6 +24,14 @@ pub const N_DH_FRAMES: usize = 13;
 pub const ACTUATED: [usize; NA] = [0, 1, 2, 3, 6];
 /// Natural indices of the non-actuated joints q5, q6.
 pub const NON_ACTUATED: [usize; 2] = [4, 5];
+/// Names of the joint positions in natural order (messages, plots, recordings).
+pub const Q_NAMES: [&str; NQ] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
+/// Names of the joint speeds in natural order.
+pub const QD_NAMES: [&str; NQ] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
+/// Names of the actuated joint positions `[q1 q2 q3 q4 q7]`.
+pub const QA_NAMES: [&str; NA] = ["q1", "q2", "q3", "q4", "q7"];
+/// Names of the controls (actuated joint accelerations) `[u1 u2 u3 u4 u7]`.
+pub const U_NAMES: [&str; NA] = ["u1", "u2", "u3", "u4", "u7"];
 
 /// Joint positions in natural order (rad, m for q4).
 pub type JointVector<T = f64> = SVector<T, NQ>;
