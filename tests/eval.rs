@@ -261,3 +261,88 @@ fn bad_inputs_fail_with_one_line() {
     std::fs::remove_dir_all(&broken).ok();
     std::fs::remove_dir_all(&report).ok();
 }
+
+/// `metrics.csv` without the wall-time column, which differs between any two runs.
+fn metrics_without_timing(path: &Path) -> Vec<Vec<String>> {
+    let (col, rows) = read_csv(path);
+    let t = col["net_compute_s"];
+    rows.into_iter()
+        .map(|mut r| {
+            r.remove(t);
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn sweep_cells_are_what_eval_gives_and_resume() {
+    let set = test_set("ilqr");
+    let out = temp("sweep");
+    let (s, o) = (set.display().to_string(), out.display().to_string());
+    // Three problems: the validation split must take rows (10 % of 3 trajectories is none).
+    let sweep = [
+        "sweep", "--data", &s, "--test", &s, "--out", &o, "--layers", "1", "--widths", "8", "--epochs", "1",
+        "--limit", "2", "--split", "rows",
+    ];
+    let doc: Value = serde_json::from_str(&ok(&[&sweep[..], &["--json"]].concat())).unwrap();
+    let cell = out.join("cells/1x8-adam-all");
+    let model = out.join("cells/1x8-adam-all.safetensors");
+    for f in ["summary.json", "metrics.csv", "report.md", "joints.png"] {
+        assert!(cell.join(f).is_file(), "{f} written for the cell");
+    }
+
+    // The cell's report is what `craneplan eval` gives for its net.
+    let report = temp("sweep-eval");
+    let (m, r) = (model.display().to_string(), report.display().to_string());
+    let direct: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--model",
+        &m,
+        "--test",
+        &s,
+        "--report",
+        &r,
+        "--limit",
+        "2",
+        "--examples",
+        "3",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(
+        metrics_without_timing(&cell.join("metrics.csv")),
+        metrics_without_timing(&report.join("metrics.csv"))
+    );
+    let cell_summary: Value =
+        serde_json::from_slice(&std::fs::read(cell.join("summary.json")).unwrap()).unwrap();
+    for key in
+        ["trajectories", "collisions", "collision_rate", "collision_rate_wilson95", "median_gripper_error_m"]
+    {
+        assert_eq!(cell_summary["summary"][key], direct["summary"][key], "{key}");
+        assert_eq!(doc["cells"][0]["summary"][key], direct["summary"][key], "sweep.json {key}");
+    }
+    let rate = direct["summary"]["collision_rate"].as_f64().unwrap();
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert!(md.contains(&format!("| 8 neurons | {:.1} % |", 100.0 * rate)), "{md}");
+
+    // A second run finds the cell done: nothing is retrained or re-evaluated, and the
+    // tables are the same.
+    let t_model = std::fs::metadata(&model).unwrap().modified().unwrap();
+    let t_summary = std::fs::metadata(cell.join("summary.json")).unwrap().modified().unwrap();
+    ok(&sweep);
+    assert_eq!(std::fs::metadata(&model).unwrap().modified().unwrap(), t_model, "retrained");
+    assert_eq!(
+        std::fs::metadata(cell.join("summary.json")).unwrap().modified().unwrap(),
+        t_summary,
+        "re-evaluated"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("sweep.md")).unwrap(), md);
+
+    // A summary that is not a report is named, not silently re-used.
+    std::fs::write(cell.join("summary.json"), "{\"summary\": {}}").unwrap();
+    let o = craneplan(&sweep);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("summary.json") && !err.contains("panicked"), "{err}");
+    std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_dir_all(&report).ok();
+}

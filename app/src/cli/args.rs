@@ -28,7 +28,7 @@ pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = Planner>
         .map(|s| Planner::from_name(&s).expect("PossibleValuesParser passes only listed names"))
 }
 
-pub use craneplan::model::{QA_NAMES, QD_NAMES, Q_NAMES, U_NAMES};
+pub use craneplan::model::{Q_NAMES, QA_NAMES, QD_NAMES, U_NAMES};
 
 #[cfg(test)]
 mod tests {

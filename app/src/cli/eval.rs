@@ -29,41 +29,43 @@ pub struct EvalArgs {
     /// Network file from `craneplan train`; default: the shipped network for the test
     /// set's scenario and policy (assets/models/).
     #[arg(long, value_name = "FILE")]
-    model: Option<PathBuf>,
+    pub(super) model: Option<PathBuf>,
     /// Test set directory (from `craneplan generate`; its expert decides the policy:
     /// vpsto → via-point net, ilqr → control net).
     #[arg(long, value_name = "DIR")]
-    test: PathBuf,
+    pub(super) test: PathBuf,
     /// Report directory (created; files in it are replaced).
     #[arg(long, value_name = "DIR")]
-    report: PathBuf,
+    pub(super) report: PathBuf,
     /// Evaluate only the first N problems of the test set.
     #[arg(long)]
-    limit: Option<usize>,
+    pub(super) limit: Option<usize>,
     /// Example problems in the joint-trajectory and gripper-path figures.
     #[arg(long, default_value_t = 3)]
-    examples: usize,
+    pub(super) examples: usize,
     /// Control net: run until the MPC's goal tolerance or CAP steps (the robustness study:
     /// 90) instead of stopping after the expert's step count (the thesis' evaluation).
     #[arg(long, value_name = "CAP")]
-    until_goal: Option<usize>,
+    pub(super) until_goal: Option<usize>,
     /// Re-run the expert on the first N problems (one after the other) to time it and count
     /// its successes: the data sets do not store the expert's compute time.
     #[arg(long, default_value_t = 0, value_name = "N")]
-    rerun_expert: usize,
+    pub(super) rerun_expert: usize,
     /// iLQR-MPC step cap for --rerun-expert (the robustness study: 90); default 150.
     #[arg(long, value_name = "STEPS")]
-    expert_step_cap: Option<usize>,
+    pub(super) expert_step_cap: Option<usize>,
     /// Worker threads for the evaluation (default: all cores).
     #[arg(long)]
-    threads: Option<usize>,
+    pub(super) threads: Option<usize>,
     /// Also write a Rerun recording of the example problems (the figures' `--examples`):
     /// one recording per problem, expert and net side by side (`.rrd`, replaced atomically).
     #[arg(long, value_name = "FILE")]
-    rerun: Option<PathBuf>,
+    pub(super) rerun: Option<PathBuf>,
 }
 
-pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
+/// Evaluate as `args` say and write the report folder: `craneplan eval` without its
+/// message, and the evaluation of every cell of `craneplan sweep`.
+pub(super) fn evaluate_to_files(ctx: &Globals, args: &EvalArgs) -> Result<Report> {
     let model = &ctx.model;
     let mut set = TestSet::read(model, &args.test).context("--test")?;
     if let Some(n) = args.limit {
@@ -134,10 +136,15 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
     }
     write_atomic(&dir.join("summary.json"), report.to_json().as_bytes())?;
     write_atomic(&dir.join("report.md"), report.to_markdown().as_bytes())?;
+    Ok(report)
+}
 
+pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
+    let report = evaluate_to_files(ctx, args)?;
     if ctx.json {
         return print_json(&serde_json::to_value(&report)?);
     }
+    let policy = report.expert.policy();
     let summary = &report.summary;
     let [lo, hi] = summary.collision_rate_wilson95;
     println!(
@@ -145,7 +152,7 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
         policy.name(),
         report.architecture,
         summary.trajectories,
-        set.spec.scenario.name(),
+        report.scenario.name(),
         100.0 * summary.collision_rate,
         summary.collisions,
         summary.trajectories,
@@ -164,7 +171,7 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
             summary.control_violation.count
         );
     }
-    println!("wrote {}", dir.join("report.md").display());
+    println!("wrote {}", args.report.join("report.md").display());
     if let Some(r) = &report.rerun {
         println!("wrote {} ({} test problems, {} runs)", r.out.display(), r.recordings, r.runs);
     }

@@ -1,24 +1,29 @@
 //! `craneplan sweep`: the studies of thesis §4.2 over many trainings — net size (layers ×
 //! width, Tables 4.4–4.8), optimiser (Adam vs SGD, Fig. 4.4) and amount of training data
-//! (Fig. 4.9). Every cell is one `craneplan train` and, with `--test`, one
-//! `craneplan eval`, run as child processes of this binary so that a cell is exactly what
-//! the two documented commands give; a finished cell (its model, its `summary.json`) is
-//! skipped, and an interrupted training resumes from its checkpoint, so re-running the
-//! same command continues a sweep. The result is `sweep.md` (tables in the thesis'
-//! layout), `sweep.json`, the loss curves of every cell in one figure and, with a test
-//! set, box plots across the cells.
+//! (Fig. 4.9). Every cell is one training and, with `--test`, one evaluation, done
+//! in-process by the code of `craneplan train` and `craneplan eval`, so that a cell's
+//! files are exactly what the two documented commands give; a finished cell (its model,
+//! its `summary.json`, read back as a [`Report`]) is skipped, and an interrupted
+//! training resumes from its checkpoint, so re-running the same command continues a
+//! sweep. The result is `sweep.md` (tables in the thesis' layout), `sweep.json`, the
+//! loss curves of every cell in one figure and, with a test set, box plots across the
+//! cells.
 
+use super::eval::{EvalArgs, evaluate_to_files};
 use super::output::write_atomic;
+use super::train::{DEFAULT_LEARNING_RATE, OptimizerArg, Policy, TrainArgs, train_to_files};
 use super::{Globals, print_json};
 use crate::plots::{boxplot, loss};
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum as _;
+use craneplan::eval::{Report, TrajectoryMetrics};
 use craneplan::generate::read_safetensors_metadata;
 use craneplan::learning::dataset::{DatasetDir, Expert, ScenarioKind};
-use serde_json::{Value, json};
+use craneplan::learning::{EpochStats, TrainingInfo};
+use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode, Stdio};
+use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
@@ -149,68 +154,35 @@ pub fn sweep_command(ctx: &Globals, args: &SweepArgs) -> Result<ExitCode> {
         };
         let model = cells_dir.join(format!("{name}.safetensors"));
         if !model.is_file() {
-            let mut a: Vec<String> = vec![
-                "train".into(),
-                "--data".into(),
-                data_dir.display().to_string(),
-                "--policy".into(),
-                policy.into(),
-                "--layers".into(),
-                cell.layers.to_string(),
-                "--width".into(),
-                cell.width.to_string(),
-                "--epochs".into(),
-                epochs.to_string(),
-                "--seed".into(),
-                args.seed.to_string(),
-                "--optimizer".into(),
-                cell.optimizer.clone(),
-                "--out".into(),
-                model.display().to_string(),
-                "--resume".into(),
-            ];
-            if let Some(lr) = args.lr {
-                a.extend(["--lr".into(), lr.to_string()]);
-            }
-            let split = args.split.to_possible_value().expect("not skipped").get_name().to_string();
-            a.extend(["--split".into(), split]);
-            child(ctx, &a, &cells_dir.join(format!("{name}.train.log")))?;
+            let train = TrainArgs {
+                data: data_dir,
+                policy: Policy::from_str(policy, false).map_err(anyhow::Error::msg)?,
+                layers: cell.layers,
+                width: cell.width,
+                epochs,
+                out: model.clone(),
+                seed: args.seed,
+                lr: args.lr.unwrap_or(DEFAULT_LEARNING_RATE),
+                optimizer: OptimizerArg::from_str(&cell.optimizer, false).map_err(anyhow::Error::msg)?,
+                split: args.split,
+                resume: true,
+            };
+            train_to_files(&train).with_context(|| format!("sweep cell {name}: training"))?;
         }
         let history = loss::read_csv(&cells_dir.join(format!("{name}.loss.csv")))?;
-        let net_info = craneplan::learning::network::Network::load(&model)
+        let training = craneplan::learning::network::Network::load(&model)
             .with_context(|| format!("sweep cell {name}"))?
             .training;
-        let mut summary = Value::Null;
-        if let Some(test) = &args.test {
-            let report = cells_dir.join(&name);
-            let summary_path = report.join("summary.json");
-            if !summary_path.is_file() {
-                let mut a: Vec<String> = vec![
-                    "eval".into(),
-                    "--model".into(),
-                    model.display().to_string(),
-                    "--test".into(),
-                    test.display().to_string(),
-                    "--report".into(),
-                    report.display().to_string(),
-                    "--examples".into(),
-                    "3".into(),
-                ];
-                if let Some(n) = args.limit {
-                    a.extend(["--limit".into(), n.to_string()]);
-                }
-                child(ctx, &a, &cells_dir.join(format!("{name}.eval.log")))?;
-            }
-            let text = std::fs::read_to_string(&summary_path)
-                .with_context(|| format!("reading {}", summary_path.display()))?;
-            summary = serde_json::from_str::<Value>(&text)?["summary"].clone();
-        }
-        results.push((cell.clone(), name, history, net_info, used, summary));
+        let report = match &args.test {
+            Some(test) => Some(cell_report(ctx, args, test, &model, &cells_dir.join(&name))?),
+            None => None,
+        };
+        results.push(CellResult { cell: cell.clone(), name, history, training, used, report });
     }
 
     // Loss curves of every cell in one figure (Figs. 4.4, 4.5, 4.9 …).
-    let runs: Vec<(&str, &[craneplan::learning::EpochStats])> =
-        results.iter().map(|(_, n, h, ..)| (n.as_str(), h.as_slice())).collect();
+    let runs: Vec<(&str, &[EpochStats])> =
+        results.iter().map(|r| (r.name.as_str(), r.history.as_slice())).collect();
     loss::draw_runs_png(
         &out.join("losses.png"),
         &runs,
@@ -226,13 +198,16 @@ pub fn sweep_command(ctx: &Globals, args: &SweepArgs) -> Result<ExitCode> {
     write_atomic(&out.join("sweep.md"), md.as_bytes())?;
     let doc = json!({
         "data": args.data, "test": args.test, "policy": policy, "epochs": epochs, "seed": args.seed,
-        "cells": results.iter().map(|(c, n, h, t, used, s)| json!({
-            "name": n, "layers": c.layers, "width": c.width, "optimizer": c.optimizer,
-            "train_trajectories_requested": c.trajectories, "train_trajectories_used": used,
-            "train_samples": t.train_samples, "val_samples": t.val_samples,
-            "final_train_loss": h.last().map(|s| s.train_loss), "final_val_loss": h.last().map(|s| s.val_loss),
-            "train_seconds": t.train_seconds, "summary": s,
-        })).collect::<Vec<_>>(),
+        "cells": results.iter().map(|r| {
+            let (c, h, t) = (&r.cell, &r.history, &r.training);
+            json!({
+                "name": r.name, "layers": c.layers, "width": c.width, "optimizer": c.optimizer,
+                "train_trajectories_requested": c.trajectories, "train_trajectories_used": r.used,
+                "train_samples": t.train_samples, "val_samples": t.val_samples,
+                "final_train_loss": h.last().map(|s| s.train_loss), "final_val_loss": h.last().map(|s| s.val_loss),
+                "train_seconds": t.train_seconds, "summary": r.report.as_ref().map(|r| &r.summary),
+            })
+        }).collect::<Vec<_>>(),
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     if ctx.json {
@@ -242,19 +217,33 @@ pub fn sweep_command(ctx: &Globals, args: &SweepArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Run this binary with `args` (and the global `--crane`), its stdout into `log`.
-fn child(ctx: &Globals, args: &[String], log: &Path) -> Result<()> {
-    let exe = std::env::current_exe().context("locating the craneplan binary")?;
-    let mut cmd = Command::new(exe);
-    if let Some(c) = &ctx.crane {
-        cmd.arg("--crane").arg(c);
+/// The evaluation of one cell's network in `dir`: read back from its `summary.json` if
+/// the cell was evaluated, else evaluated as `craneplan eval --examples 3` does.
+fn cell_report(ctx: &Globals, args: &SweepArgs, test: &Path, model: &Path, dir: &Path) -> Result<Report> {
+    let summary = dir.join("summary.json");
+    if summary.is_file() {
+        let text =
+            std::fs::read_to_string(&summary).with_context(|| format!("reading {}", summary.display()))?;
+        return Report::from_json(&text).with_context(|| {
+            format!(
+                "{}: not a report of this craneplan; delete it to evaluate the cell again",
+                summary.display()
+            )
+        });
     }
-    let file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
-    let status = cmd.args(args).stdout(Stdio::from(file)).stderr(Stdio::inherit()).status()?;
-    if !status.success() {
-        bail!("`craneplan {}` failed ({status}); see the message above", args.join(" "));
-    }
-    Ok(())
+    let eval = EvalArgs {
+        model: Some(model.to_path_buf()),
+        test: test.to_path_buf(),
+        report: dir.to_path_buf(),
+        limit: args.limit,
+        examples: 3,
+        until_goal: None,
+        rerun_expert: 0,
+        expert_step_cap: None,
+        threads: None,
+        rerun: None,
+    };
+    evaluate_to_files(ctx, &eval).with_context(|| format!("sweep cell {}: evaluation", dir.display()))
 }
 
 /// A data set of the first shards of `data` holding at least `n` trajectories, as
@@ -299,34 +288,22 @@ fn link_file(target: &Path, link: &Path) -> Result<()> {
     std::fs::copy(target, link).map(|_| ()).with_context(|| format!("copying to {}", link.display()))
 }
 
-type CellResult = (
-    Cell,
-    String,
-    Vec<craneplan::learning::EpochStats>,
-    craneplan::learning::TrainingInfo,
-    Option<usize>,
-    Value,
-);
-
-/// Which CSV rows count: the row's fields and a lookup of a column by name.
-type Keep = fn(&[&str], &dyn Fn(&str) -> usize) -> bool;
+/// One cell's training and, with a test set, its evaluation.
+struct CellResult {
+    cell: Cell,
+    name: String,
+    history: Vec<EpochStats>,
+    training: TrainingInfo,
+    /// Training trajectories in the shards used (a `--train-trajectories` cell).
+    used: Option<usize>,
+    report: Option<Report>,
+}
 
 /// One of the sweep tables: a cell's value as text.
 type TableValue = Box<dyn Fn(&CellResult) -> String>;
 
-/// Column `name` of a cell's `metrics.csv` as numbers, rows filtered by `keep`.
-fn csv_column(path: &Path, name: &str, keep: Keep) -> Result<Vec<f64>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let idx = |n: &str| header.iter().position(|h| *h == n).unwrap_or(usize::MAX);
-    let c = idx(name);
-    Ok(lines
-        .map(|l| l.split(',').collect::<Vec<&str>>())
-        .filter(|f| keep(f, &idx))
-        .filter_map(|f| f.get(c).and_then(|v| v.parse::<f64>().ok()))
-        .collect())
-}
+/// A per-problem value for the box plots across cells (`None`: left out).
+type Column = fn(&TrajectoryMetrics) -> Option<f64>;
 
 fn cell_box_plots(
     out: &Path,
@@ -334,40 +311,33 @@ fn cell_box_plots(
     expert: Expert,
     scenario: ScenarioKind,
 ) -> Result<Vec<(String, String)>> {
-    let metrics = |name: &str| out.join("cells").join(name).join("metrics.csv");
-    let all: Keep = |_, _| true;
-    let free: Keep = |f, idx| f.get(idx("collided")) == Some(&"false");
     let mut figs = Vec::new();
-    let mut plot = |file: &str,
-                    caption: &str,
-                    x: &str,
-                    column: &str,
-                    scale: f64,
-                    keep: Keep,
-                    positive: bool|
-     -> Result<()> {
-        let groups: Vec<boxplot::Group> = results
-            .iter()
-            .map(|(_, n, ..)| {
-                let v = csv_column(&metrics(n), column, keep)?;
-                Ok(boxplot::Group::new(
-                    n.clone(),
-                    v.into_iter().filter(|&x| !positive || x > 0.0).map(|x| x * scale).collect(),
-                ))
-            })
-            .collect::<Result<_>>()?;
-        boxplot::draw_png(&out.join(file), caption, x, &groups)?;
-        figs.push((file.to_string(), caption.to_string()));
-        Ok(())
-    };
+    let mut plot =
+        |file: &str, caption: &str, x: &str, column: Column, scale: f64, positive: bool| -> Result<()> {
+            let groups: Vec<boxplot::Group> = results
+                .iter()
+                .map(|r| {
+                    let problems = r.report.as_ref().map_or(&[][..], |r| r.problems.as_slice());
+                    let values = problems
+                        .iter()
+                        .filter_map(column)
+                        .filter(|v| v.is_finite() && (!positive || *v > 0.0))
+                        .map(|v| v * scale)
+                        .collect();
+                    boxplot::Group::new(r.name.clone(), values)
+                })
+                .collect();
+            boxplot::draw_png(&out.join(file), caption, x, &groups)?;
+            figs.push((file.to_string(), caption.to_string()));
+            Ok(())
+        };
     if expert == Expert::Vpsto {
         plot(
             "duration.png",
             "Duration of collision-free net trajectories relative to VP-STO",
             "net / expert duration [%]",
-            "relative_duration",
+            |m| if m.collision.collided { None } else { m.relative_duration },
             100.0,
-            free,
             false,
         )?;
     } else {
@@ -375,39 +345,42 @@ fn cell_box_plots(
             "goal_error.png",
             "End-effector goal error",
             "gripper distance from the goal [cm]",
-            "gripper_error_m",
+            |m| m.goal.map(|g| g.gripper),
             100.0,
-            all,
             false,
         )?;
         plot(
             "velocity_violation.png",
             "Velocity limit violation (where exceeded)",
             "violation [% of the maximum]",
-            "velocity_violation",
+            |m| Some(m.limits.velocity),
             100.0,
-            all,
             true,
         )?;
-        plot("energy.png", "Normalised remaining grapple energy", "energy", "energy", 1.0, all, false)?;
+        plot(
+            "energy.png",
+            "Normalised remaining grapple energy",
+            "energy",
+            |m| m.goal.map(|g| g.energy),
+            1.0,
+            false,
+        )?;
     }
     match scenario {
         ScenarioKind::Wall => plot(
             "wall_depth.png",
             "Collision depth in the wall",
             "depth [cm]",
-            "wall_depth_m",
+            |m| Some(m.collision.wall_depth),
             100.0,
-            all,
             true,
         )?,
         ScenarioKind::Trees => plot(
             "overlap_volume.png",
             "Collision volume",
             "overlap volume [m³]",
-            "overlap_m3",
+            |m| Some(m.collision.overlap_volume),
             1.0,
-            all,
             true,
         )?,
         ScenarioKind::None => {}
@@ -419,9 +392,9 @@ fn cell_box_plots(
 /// with different `--split`).
 fn splits(results: &[CellResult]) -> String {
     let mut names: Vec<&str> = Vec::new();
-    for (_, _, _, info, ..) in results {
-        if !names.contains(&info.split.as_str()) {
-            names.push(&info.split);
+    for r in results {
+        if !names.contains(&r.training.split.as_str()) {
+            names.push(&r.training.split);
         }
     }
     names.join(" / ")
@@ -450,15 +423,15 @@ fn sweep_markdown(
         ))
     );
     let mut groups: Vec<(String, Option<usize>)> = Vec::new();
-    for (c, ..) in results {
+    for CellResult { cell: c, .. } in results {
         if !groups.contains(&(c.optimizer.clone(), c.trajectories)) {
             groups.push((c.optimizer.clone(), c.trajectories));
         }
     }
     for (opt, size) in &groups {
         let in_group: Vec<&CellResult> =
-            results.iter().filter(|(c, ..)| &c.optimizer == opt && &c.trajectories == size).collect();
-        let used = in_group.first().and_then(|r| r.4);
+            results.iter().filter(|r| &r.cell.optimizer == opt && &r.cell.trajectories == size).collect();
+        let used = in_group.first().and_then(|r| r.used);
         let _ = writeln!(
             w,
             "## {opt}, {}\n",
@@ -467,25 +440,29 @@ fn sweep_markdown(
                 used.unwrap_or(n)
             ))
         );
-        let mut layers: Vec<usize> = in_group.iter().map(|r| r.0.layers).collect();
+        let mut layers: Vec<usize> = in_group.iter().map(|r| r.cell.layers).collect();
         layers.dedup();
         layers.sort_unstable();
         layers.dedup();
-        let mut widths: Vec<usize> = in_group.iter().map(|r| r.0.width).collect();
+        let mut widths: Vec<usize> = in_group.iter().map(|r| r.cell.width).collect();
         widths.sort_unstable();
         widths.dedup();
         let tables: Vec<(&str, TableValue)> = vec![
             (
                 "collision rate",
                 Box::new(|r: &CellResult| {
-                    r.5["collision_rate"].as_f64().map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
+                    r.report
+                        .as_ref()
+                        .map_or("–".into(), |r| format!("{:.1} %", 100.0 * r.summary.collision_rate))
                 }),
             ),
             (
                 "final validation loss",
-                Box::new(|r: &CellResult| r.2.last().map_or("–".into(), |s| format!("{:.3e}", s.val_loss))),
+                Box::new(|r: &CellResult| {
+                    r.history.last().map_or("–".into(), |s| format!("{:.3e}", s.val_loss))
+                }),
             ),
-            ("training time", Box::new(|r: &CellResult| format!("{:.0} s", r.3.train_seconds))),
+            ("training time", Box::new(|r: &CellResult| format!("{:.0} s", r.training.train_seconds))),
         ];
         for (title, value) in &tables {
             if *title == "collision rate" && args.test.is_none() {
@@ -508,7 +485,7 @@ fn sweep_markdown(
                     .map(|l| {
                         in_group
                             .iter()
-                            .find(|r| r.0.layers == *l && r.0.width == *wd)
+                            .find(|r| r.cell.layers == *l && r.cell.width == *wd)
                             .map_or("".into(), |r| value(r))
                     })
                     .collect();

@@ -65,39 +65,42 @@ pub struct TrainArgs {
     /// Folder of shards: every *.safetensors file with F32 tensors `inputs` [n, in] and
     /// `targets` [n, out] (names starting with '.' or ending in .tmp are skipped).
     #[arg(long, value_name = "DIR")]
-    data: PathBuf,
+    pub(super) data: PathBuf,
     /// Which policy the network is for (stored in the model file).
     #[arg(long, value_enum)]
-    policy: Policy,
+    pub(super) policy: Policy,
     /// Hidden layers.
     #[arg(long)]
-    layers: usize,
+    pub(super) layers: usize,
     /// Units per hidden layer.
     #[arg(long)]
-    width: usize,
+    pub(super) width: usize,
     /// Epochs in all (a resumed run continues up to this count).
     #[arg(long)]
-    epochs: usize,
+    pub(super) epochs: usize,
     /// Model file to write; the loss CSV, plot and checkpoint go next to it
     /// (NAME.loss.csv, NAME.loss.png, NAME.ckpt.safetensors).
     #[arg(long, value_name = "FILE")]
-    out: PathBuf,
+    pub(super) out: PathBuf,
     /// Seed of initialisation, split and shuffling.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
+    #[arg(long, default_value_t = DEFAULT_LEARNING_RATE)]
+    pub(super) lr: f64,
     #[arg(long, value_enum, default_value = "adam")]
-    optimizer: OptimizerArg,
+    pub(super) optimizer: OptimizerArg,
     /// What the validation set holds out (10 % of it): whole trajectories or tree layouts,
     /// so that its loss is that of problems the net never saw, or random rows.
     #[arg(long, value_enum, default_value = "auto")]
-    split: SplitArg,
+    pub(super) split: SplitArg,
     /// Continue from the checkpoint next to --out if there is one (else start afresh).
     #[arg(long)]
-    resume: bool,
+    pub(super) resume: bool,
 }
+
+/// `--lr` when none is given.
+pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
 
 /// `model.safetensors` → `model.<suffix>`, in the same folder.
 fn sibling(out: &Path, suffix: &str) -> PathBuf {
@@ -129,7 +132,21 @@ impl TrainMonitor for Progress {
     }
 }
 
-pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
+/// What one training wrote, for the command's message.
+pub(super) struct Trained {
+    network: craneplan::learning::network::Network,
+    samples: usize,
+    shards: usize,
+    resumed_after: usize,
+    checkpoint: PathBuf,
+    csv: PathBuf,
+    png: PathBuf,
+}
+
+/// Train as `args` say and write the model, the loss CSV and plot (a checkpoint after
+/// every epoch): `craneplan train` without its message, and every cell of
+/// `craneplan sweep`.
+pub(super) fn train_to_files(args: &TrainArgs) -> Result<Trained> {
     for (flag, v) in [("--epochs", args.epochs), ("--layers", args.layers), ("--width", args.width)] {
         if v == 0 {
             bail!("{flag} must be at least 1");
@@ -184,6 +201,7 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
     );
     bar.set_message(format!("epoch {}/{}", resumed_after + 1, args.epochs));
     let mut progress = Progress { bar, checkpoint: checkpoint_path.clone() };
+    let samples_len = samples.len();
     let trained = train(samples, &config, resume.as_ref(), &mut progress);
     progress.bar.finish_and_clear();
     let trained = trained.with_context(|| format!("training (checkpoint: {})", checkpoint_path.display()))?;
@@ -205,7 +223,21 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
         net.training.val_samples
     );
     crate::plots::loss::draw_png(&png_path, &trained.history, &title)?;
+    Ok(Trained {
+        network: trained.network,
+        samples: samples_len,
+        shards: shards.files.len(),
+        resumed_after,
+        checkpoint: checkpoint_path,
+        csv: csv_path,
+        png: png_path,
+    })
+}
 
+pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
+    let Trained { network, samples, shards, resumed_after, checkpoint, csv, png } = train_to_files(args)?;
+    let (net, checkpoint_path, csv_path, png_path) = (&network, checkpoint, csv, png);
+    let arch = net.architecture();
     let t = &net.training;
     if ctx.json {
         super::print_json(&serde_json::json!({
@@ -215,15 +247,15 @@ pub fn train_command(ctx: &Globals, args: &TrainArgs) -> Result<ExitCode> {
             "optimizer": t.optimizer, "learning_rate": t.learning_rate,
             "train_samples": t.train_samples, "val_samples": t.val_samples, "split": t.split,
             "train_loss": t.train_loss, "val_loss": t.val_loss, "train_seconds": t.train_seconds,
-            "shards": shards.files.len(), "resumed_after_epoch": resumed_after,
+            "shards": shards, "resumed_after_epoch": resumed_after,
         }))
     } else {
         println!(
             "trained {} net {arch} on {} samples from {} shard{} ({} train / {} validation, split by {}), {} epochs in {:.1} s",
             net.policy,
-            samples.len(),
-            shards.files.len(),
-            if shards.files.len() == 1 { "" } else { "s" },
+            samples,
+            shards,
+            if shards == 1 { "" } else { "s" },
             t.train_samples,
             t.val_samples,
             t.split,

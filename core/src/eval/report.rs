@@ -282,13 +282,18 @@ impl Report {
             "| median end-effector goal error | {} cm |",
             fmt_opt(s.median_gripper_error_m, 100.0, 1)
         );
-        let _ = writeln!(w, "| median normalised remaining grapple energy | {} |", fmt_opt(s.median_energy, 1.0, 4));
+        let _ = writeln!(
+            w,
+            "| median normalised remaining grapple energy | {} |",
+            fmt_opt(s.median_energy, 1.0, 4)
+        );
         // q4 (telescope) is a length: cm; the others angles: degrees.
         let scale = |j: usize| if j == 3 { 100.0 } else { 180.0 / std::f64::consts::PI };
         let joints = |v: &[Option<f64>]| -> String {
             v.iter().enumerate().map(|(j, &x)| fmt_opt(x, scale(j), 2)).collect::<Vec<_>>().join(" / ")
         };
-        let _ = writeln!(w, "| median joint goal errors q1…q7 (°, q4 cm) | {} |", joints(&s.median_joint_error));
+        let _ =
+            writeln!(w, "| median joint goal errors q1…q7 (°, q4 cm) | {} |", joints(&s.median_joint_error));
         let _ = writeln!(
             w,
             "| median joint end speeds q̇1…q̇7 (°/s, q4 cm/s) | {} |",
@@ -313,4 +318,119 @@ fn fmt_opt(v: Option<f64>, scale: f64, digits: usize) -> String {
 /// A rate interval in percent: `12.3–45.6 %`.
 fn interval([lo, hi]: [f64; 2]) -> String {
     format!("{:.1}–{:.1} %", 100.0 * lo, 100.0 * hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::collisions::CollisionSummary;
+    use crate::eval::metrics::{GoalErrors, LimitViolations};
+    use crate::model::JointVector;
+
+    /// A problem's metrics: colliding or not, with a goal error or (empty trajectory) none.
+    fn problem(index: usize, collided: bool, gripper: Option<f64>) -> TrajectoryMetrics {
+        TrajectoryMetrics {
+            problem: index,
+            obstacles: vec![],
+            expert_duration_s: 10.0,
+            net_duration_s: 11.0,
+            relative_duration: Some(1.1),
+            collision: CollisionSummary {
+                points: 1000,
+                collided,
+                first_collision_s: collided.then_some(2.5),
+                depth: if collided { 0.03 } else { 0.0 },
+                depth_obstacle: collided.then(|| "truck".to_string()),
+                wall_depth: 0.0,
+                overlap_volume: 0.0,
+                overlap_error_bound: 0.0,
+                overlap_obstacle: None,
+            },
+            limits: LimitViolations { joint: 0.0, velocity: 0.25, control: 0.0 },
+            goal: gripper.map(|g| GoalErrors {
+                gripper: g,
+                position: JointVector::repeat(0.01),
+                velocity: JointVector::zeros(),
+                energy: 0.5,
+            }),
+            net_steps: 40,
+            net_compute_s: 0.004,
+            reached: Some(!collided),
+        }
+    }
+
+    fn report(expert: Expert, problems: Vec<TrajectoryMetrics>) -> Report {
+        Report {
+            model: "net.safetensors".into(),
+            test: "data/test".into(),
+            scenario: ScenarioKind::None,
+            expert,
+            policy: expert.policy().name().into(),
+            architecture: "2x64".into(),
+            network: NetworkFacts {
+                layers: 2,
+                width: 64,
+                epochs: 3,
+                train_samples: 900,
+                val_samples: 100,
+                split: "trajectories".into(),
+                val_loss: 0.0123,
+            },
+            test_set: "none / ilqr / 4 problems / seed 1 / shard size 4".into(),
+            until_goal: Some(90),
+            crane: "shipped".into(),
+            code: crate::VERSION.into(),
+            summary: Summary::of(&problems),
+            expert_rerun: None,
+            expert_failed_in_test_set: 0,
+            missing_shards: vec![],
+            figures: vec![Figure { file: "paths.png".into(), caption: "Gripper paths".into() }],
+            rerun: None,
+            problems,
+        }
+    }
+
+    #[test]
+    fn summary_json_reads_back_to_the_same_report() {
+        let r = report(
+            Expert::Ilqr,
+            vec![problem(0, true, Some(0.02)), problem(1, false, None), problem(2, false, Some(0.04))],
+        );
+        assert_eq!(Report::from_json(&r.to_json()).unwrap(), r);
+    }
+
+    #[test]
+    fn markdown_and_csv_show_the_rates_with_their_intervals() {
+        // 1 of 4 colliding: Wilson 95 % [0.0456, 0.6994] (Newcombe's formula by hand:
+        // centre (0.25 + z²/8)/(1 + z²/4), half z/(1 + z²/4)·√(0.25·0.75/4 + z²/64)).
+        let problems = vec![
+            problem(0, true, Some(0.02)),
+            problem(1, false, Some(0.03)),
+            problem(2, false, None),
+            problem(3, false, Some(0.04)),
+        ];
+        let r = report(Expert::Ilqr, problems);
+        let md = r.to_markdown();
+        assert!(md.contains("| collision rate | **25.0 %** (1 of 4; 95 % interval 4.6–69.9 %) |"), "{md}");
+        // Every problem exceeds the velocity limit by 25 %: 4 of 4, interval [0.510, 1].
+        assert!(md.contains("| velocity limit exceeded: trajectories, median violation | 4 of 4 (95 % interval 51.0–100.0 %), 25.0 % |"), "{md}");
+        assert!(
+            md.contains("| rollouts reaching the goal tolerance | 3 of 4 (95 % interval 30.1–95.4 %) |"),
+            "{md}"
+        );
+        // Goal errors over the three problems that have them.
+        assert!(md.contains("| median end-effector goal error | 3.0 cm |"), "{md}");
+        assert!(md.contains("![Gripper paths](paths.png)"), "{md}");
+        let csv = r.to_csv();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 5, "header and one line per problem");
+        let header: Vec<&str> = lines[0].split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let row2: Vec<&str> = lines[3].split(',').collect();
+        assert_eq!(row2.len(), header.len());
+        assert_eq!(row2[col("gripper_error_m")], "", "no goal errors: empty field");
+        assert_eq!(row2[col("q7_error")], "");
+        let row0: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!((row0[col("collided")], row0[col("gripper_error_m")]), ("true", "0.02"));
+    }
 }
