@@ -50,7 +50,7 @@ pub const APP_ID: &str = "craneplan";
 /// Name of the timeline every trajectory is on (seconds from its start).
 pub const TIMELINE: &str = "time";
 
-use craneplan::model::{QD_NAMES, Q_NAMES, U_NAMES};
+use craneplan::model::{Q_NAMES, QD_NAMES, U_NAMES};
 
 /// One planner run to record.
 #[derive(Clone, Debug)]
