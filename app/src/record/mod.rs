@@ -22,7 +22,7 @@ use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::dynamics::grapple_energy;
 use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
-use craneplan::model::{ActuatedVector, Data};
+use craneplan::model::{ActuatedVector, Data, Q_NAMES, QD_NAMES, U_NAMES};
 use craneplan::planners::Trajectory;
 use craneplan::planners::validation::Validation;
 use craneplan::planning::{PlanOutcome, Problem};
@@ -49,8 +49,6 @@ use std::path::Path;
 pub const APP_ID: &str = "craneplan";
 /// Name of the timeline every trajectory is on (seconds from its start).
 pub const TIMELINE: &str = "time";
-
-use craneplan::model::{Q_NAMES, QD_NAMES, U_NAMES};
 
 /// One planner run to record.
 #[derive(Clone, Debug)]
