@@ -22,7 +22,7 @@ use craneplan::Model;
 use craneplan::collision::CollisionChecker;
 use craneplan::dynamics::grapple_energy;
 use craneplan::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
-use craneplan::model::{ActuatedVector, Data};
+use craneplan::model::{ActuatedVector, Data, Q_NAMES, QD_NAMES, U_NAMES};
 use craneplan::planners::Trajectory;
 use craneplan::planners::validation::Validation;
 use craneplan::planning::{PlanOutcome, Problem};
@@ -49,10 +49,6 @@ use std::path::Path;
 pub const APP_ID: &str = "craneplan";
 /// Name of the timeline every trajectory is on (seconds from its start).
 pub const TIMELINE: &str = "time";
-
-const Q_NAMES: [&str; 7] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7"];
-const QD_NAMES: [&str; 7] = ["qd1", "qd2", "qd3", "qd4", "qd5", "qd6", "qd7"];
-const U_NAMES: [&str; 5] = ["u1", "u2", "u3", "u4", "u7"];
 
 /// One planner run to record.
 #[derive(Clone, Debug)]
