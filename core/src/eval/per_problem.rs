@@ -7,6 +7,7 @@ use super::test_set::TestProblem;
 use crate::collision::CollisionChecker;
 use crate::model::{JointVector, Model, NQ};
 use crate::planners::Trajectory;
+use crate::planners::swing::SwingReplay;
 use serde::{Deserialize, Serialize};
 
 /// Every measured value of one network trajectory (SI units; ratios are fractions).
@@ -30,6 +31,13 @@ pub struct TrajectoryMetrics {
     pub net_compute_s: f64,
     /// The goal tolerance was met (only for a rollout that stops at the goal).
     pub reached: Option<bool>,
+    /// The swing-aware replay ([`crate::planners::swing`]): collided with the grapple
+    /// swinging (motion and settling), and its largest swing, rad; `None` when the replay
+    /// could not run (an empty or diverging trajectory).
+    #[serde(default)]
+    pub swing_collided: Option<bool>,
+    #[serde(default)]
+    pub max_swing_rad: Option<f64>,
 }
 
 /// Measure the network trajectory `net` of problem `p` (scene in `checker`).
@@ -43,6 +51,7 @@ pub fn measure(
 ) -> TrajectoryMetrics {
     let collision = collision_summary(model, checker, net);
     let goal = goal_errors(model, net, &p.goal_qa);
+    let swing = SwingReplay::new(model).replay(model, checker, net, &p.goal_qa).ok().map(|s| s.report);
     TrajectoryMetrics {
         problem: p.index,
         obstacles: p.obstacles.clone(),
@@ -55,6 +64,8 @@ pub fn measure(
         net_steps: net.u.as_ref().map_or(0, Vec::len),
         net_compute_s,
         reached,
+        swing_collided: swing.map(|s| !s.collision_free),
+        max_swing_rad: swing.map(|s| s.max_swing_rad),
     }
 }
 
@@ -85,7 +96,10 @@ impl TrajectoryMetrics {
         );
         h.extend((1..=NQ).map(|j| format!("q{j}_error")));
         h.extend((1..=NQ).map(|j| format!("qd{j}_error")));
-        h.extend(["energy", "net_steps", "net_compute_s", "reached"].map(String::from));
+        h.extend(
+            ["energy", "net_steps", "net_compute_s", "reached", "swing_collided", "max_swing_rad"]
+                .map(String::from),
+        );
         h.join(",")
     }
 
@@ -126,6 +140,8 @@ impl TrajectoryMetrics {
             self.net_steps.to_string(),
             f(self.net_compute_s),
             self.reached.map_or(String::new(), |b| b.to_string()),
+            self.swing_collided.map_or(String::new(), |b| b.to_string()),
+            o(self.max_swing_rad),
         ]);
         r.join(",")
     }

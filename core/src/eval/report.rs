@@ -186,6 +186,15 @@ impl Report {
             s.trajectories,
             interval(s.collision_rate_wilson95)
         );
+        let _ = writeln!(
+            w,
+            "| collision rate, grapple swinging (swing-aware replay) | **{:.1} %** ({} of {}; 95 % interval {}) |",
+            100.0 * s.swing_collisions as f64 / s.swing_replayed.max(1) as f64,
+            s.swing_collisions,
+            s.swing_replayed,
+            interval(s.swing_collision_rate_wilson95)
+        );
+        let _ = writeln!(w, "| median largest swing | {} rad |", fmt_opt(s.median_max_swing_rad, 1.0, 3));
         if self.scenario == ScenarioKind::Wall {
             let _ = writeln!(
                 w,
@@ -231,6 +240,11 @@ impl Report {
                     r.runs,
                     fmt_opt(r.mean_compute_s, 1.0, 3),
                     fmt_opt(r.median_compute_s, 1.0, 3)
+                );
+                let _ = writeln!(
+                    w,
+                    "| expert collisions in the re-run: grapple as planned / swinging | {} / {} of {} |",
+                    r.collisions, r.swing_collisions, r.runs
                 );
                 let cap = r.step_cap.map_or(String::new(), |c| format!(" within {c} steps"));
                 let _ = writeln!(
@@ -356,6 +370,8 @@ mod tests {
             net_steps: 40,
             net_compute_s: 0.004,
             reached: Some(!collided),
+            swing_collided: Some(collided),
+            max_swing_rad: Some(0.1),
         }
     }
 
@@ -412,6 +428,10 @@ mod tests {
         let r = report(Expert::Ilqr, problems);
         let md = r.to_markdown();
         assert!(md.contains("| collision rate | **25.0 %** (1 of 4; 95 % interval 4.6–69.9 %) |"), "{md}");
+        assert!(
+            md.contains("| collision rate, grapple swinging (swing-aware replay) | **25.0 %** (1 of 4; 95 % interval 4.6–69.9 %) |"),
+            "{md}"
+        );
         // Every problem exceeds the velocity limit by 25 %: 4 of 4, interval [0.510, 1].
         assert!(md.contains("| velocity limit exceeded: trajectories, median violation | 4 of 4 (95 % interval 51.0–100.0 %), 25.0 % |"), "{md}");
         assert!(

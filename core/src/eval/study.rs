@@ -14,7 +14,6 @@ use crate::learning::network::Network;
 use crate::learning::policy::Horizon;
 use crate::model::Model;
 use crate::planners::ilqr::GoalTolerance;
-use crate::planners::validation::validate;
 use crate::planners::{RunControl, StopKind, Trajectory};
 use crate::planning::{NetworkChoice, PlanError, Planner, PlannerSettings, Problem, ProblemError, plan};
 use crate::trajectory::HangingOffset;
@@ -122,6 +121,12 @@ pub fn evaluate_test_set(
 pub struct ExpertRerun {
     pub runs: usize,
     pub succeeded: usize,
+    /// Runs in collision with the grapple as planned, and with it swinging (the
+    /// swing-aware replay; a replay that cannot run counts as a collision).
+    #[serde(default)]
+    pub collisions: usize,
+    #[serde(default)]
+    pub swing_collisions: usize,
     /// Wilson 95 % interval of `succeeded / runs`.
     pub success_wilson95: [f64; 2],
     /// iLQR-MPC step cap of the re-run, when not the default.
@@ -143,7 +148,7 @@ pub fn rerun_expert(
 ) -> Result<ExpertRerun, StudyError> {
     let n = n.min(set.problems.len());
     let planner = expert_planner(set.spec.expert);
-    let (mut times, mut succeeded) = (Vec::new(), 0);
+    let (mut times, mut succeeded, mut collisions, mut swing_collisions) = (Vec::new(), 0, 0, 0);
     for p in &set.problems[..n] {
         let mut settings = PlannerSettings::for_problem(&set.spec, p.index);
         settings.vpsto.parallel = true;
@@ -154,7 +159,10 @@ pub fn rerun_expert(
         let out = plan(model, planner, &problem, &settings, NetworkChoice::Shipped, &RunControl::default())
             .map_err(|source| StudyError::Expert { index: p.index, source })?;
         let mut checker = CollisionChecker::new(model, &p.scenario.scene());
-        let v = validate(model, &mut checker, &out.trajectory, &p.goal_qa);
+        let m = out.metrics(model, &problem, &mut checker);
+        let v = m.validation;
+        collisions += usize::from(!v.collision_free);
+        swing_collisions += usize::from(!m.swing.as_ref().is_ok_and(|s| s.report.collision_free));
         let reached = planner == Planner::Vpsto || out.stop.kind == StopKind::GoalReached;
         if reached && expert_succeeded(&v) {
             succeeded += 1;
@@ -165,6 +173,8 @@ pub fn rerun_expert(
     Ok(ExpertRerun {
         runs: n,
         succeeded,
+        collisions,
+        swing_collisions,
         success_wilson95: super::stats::wilson_interval(succeeded, n, super::stats::Z95),
         step_cap,
         mean_compute_s: mean(&times),

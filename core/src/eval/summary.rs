@@ -30,6 +30,17 @@ pub struct Summary {
     pub collision_rate: f64,
     /// Wilson 95 % interval of the collision rate.
     pub collision_rate_wilson95: [f64; 2],
+    /// Collisions with the grapple swinging (the swing-aware replay: motion and settling),
+    /// of `swing_replayed` trajectories the replay ran on, with the rate's interval.
+    #[serde(default)]
+    pub swing_collisions: usize,
+    #[serde(default)]
+    pub swing_replayed: usize,
+    #[serde(default)]
+    pub swing_collision_rate_wilson95: [f64; 2],
+    /// Median largest swing from the hanging equilibrium, rad.
+    #[serde(default)]
+    pub median_max_swing_rad: Option<f64>,
     /// Median penetration depth into the wall over the trajectories that hit it, m.
     pub wall_depth: Exceeded,
     /// Median largest overlap volume over the colliding trajectories, m³.
@@ -71,9 +82,16 @@ impl Summary {
             .iter()
             .any(|m| m.reached.is_some())
             .then(|| metrics.iter().filter(|m| m.reached == Some(true)).count());
+        let swing: Vec<bool> = metrics.iter().filter_map(|m| m.swing_collided).collect();
+        let swing_collisions = swing.iter().filter(|&&c| c).count();
+        let swings: Vec<f64> = metrics.iter().filter_map(|m| m.max_swing_rad).collect();
         Summary {
             trajectories: n,
             collisions,
+            swing_collisions,
+            swing_replayed: swing.len(),
+            swing_collision_rate_wilson95: wilson_interval(swing_collisions, swing.len(), Z95),
+            median_max_swing_rad: median(&swings),
             collision_rate: super::metrics::collision_rate(&collided),
             collision_rate_wilson95: wilson_interval(collisions, n, Z95),
             wall_depth: exceeded(metrics.iter().map(|m| m.collision.wall_depth), n),
