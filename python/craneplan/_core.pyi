@@ -178,7 +178,18 @@ class Scenario:
     def collision_free(self, q: _ArrayLike, crane: Crane | None = None) -> bool: ...
 
 @type_check_only
-class Validation(TypedDict):
+class SwingValidation(TypedDict):
+    """The swing-aware replay: the actuated motion as planned, the grapple swinging under
+    the dynamics (4.9), checked densely over the motion and the settling after it."""
+    collision_free: bool
+    min_clearance_m: float
+    max_swing_rad: float
+    final_energy: float
+    settle_time_s: float | None
+    model: str
+    validation: dict[str, Any]
+
+class Validation(TypedDict, total=False):
     points: int
     collision_free: bool
     min_clearance: float
@@ -188,6 +199,8 @@ class Validation(TypedDict):
     max_acceleration_ratio: float
     goal_error: float
     """Distance of the final gripper point (grapple hanging) from the goal's, m."""
+    swing: SwingValidation
+    swing_error: str
 
 @final
 class Trajectory:

@@ -234,7 +234,7 @@ impl Trajectory {
     }
 
     fn __repr__(&self) -> String {
-        let v = &self.file.validation;
+        let v = &self.file.validation.planned;
         format!(
             "Trajectory({}: {} samples, {:.2} s, {}, goal error {:.3} m)",
             self.file.planner.name(),
@@ -312,10 +312,11 @@ impl Trajectory {
 
     /// The dense validation: `points`, `collision_free`, `min_clearance` (m),
     /// `max_position_violation`, `max_velocity_ratio`, `max_acceleration_ratio`,
-    /// `goal_error` (m).
+    /// `goal_error` (m), and `swing`: the swing-aware replay's `collision_free`,
+    /// `min_clearance_m`, `max_swing_rad`, `final_energy`, `settle_time_s`.
     #[getter]
     fn validation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.field(py, self.file.validation)
+        self.field(py, &self.file.validation)
     }
 
     /// The planner's settings and the facts of its run, as in the file.

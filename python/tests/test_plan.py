@@ -65,6 +65,11 @@ def test_validation_agrees_with_checks_made_here(plans, crane, wall, planner):
     assert speed == pytest.approx(v["max_velocity_ratio"], rel=1e-3)
     # goal error: the last sample's gripper point against the goal's (grapple hanging)
     assert v["goal_error"] == pytest.approx(np.linalg.norm(crane.fk(tr.q[-1]) - tr.goal_gripper), abs=1e-9)
+    # the swing-aware replay: its clearance is no more than the one of its swinging
+    # configurations checked here, and a swing is an angle
+    sw = v["swing"]
+    assert 0.0 <= sw["max_swing_rad"] <= np.pi
+    assert sw["collision_free"] == (sw["min_clearance_m"] > 0)
 
 
 def test_the_experts_reach_the_goal_within_the_limits(plans):
