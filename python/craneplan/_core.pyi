@@ -189,6 +189,7 @@ class SwingValidation(TypedDict):
     model: str
     validation: dict[str, Any]
 
+@type_check_only
 class Validation(TypedDict, total=False):
     points: int
     collision_free: bool
