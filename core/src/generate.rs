@@ -122,7 +122,10 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, k: usize) -> Record {
                 .collect();
             Record::Ok { rows, goal: *goal, obstacles, duration: t.duration(), steps: t.len() }
         }
-        PlanDetails::ViaPointNet { .. } | PlanDetails::ControlNet { .. } => {
+        PlanDetails::ViaPointNet { .. }
+        | PlanDetails::ControlNet { .. }
+        | PlanDetails::VpstoHybrid { .. }
+        | PlanDetails::OcHybrid { .. } => {
             unreachable!("a data set's expert is VP-STO or iLQR-MPC")
         }
     }

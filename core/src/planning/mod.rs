@@ -14,6 +14,7 @@ pub use file::{FileValidation, SwingSamples, TRAJECTORY_FORMAT, TrajectoryFile, 
 pub use planner::Planner;
 pub use problem::{Problem, ProblemError};
 pub use run::{
-    Metrics, NetworkChoice, NetworkSummary, PlanDetails, PlanError, PlanOutcome, PlannerSettings,
+    HybridSettings, HybridSource, Metrics, NetworkChoice, NetworkSummary, PlanDetails, PlanError, PlanOutcome,
+    PlannerSettings,
     network_for, plan,
 };

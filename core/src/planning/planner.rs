@@ -14,13 +14,28 @@ pub enum Planner {
     VpstoNet,
     /// The control network (imitates iLQR-MPC): one call per step with the dynamics.
     OcNet,
+    /// The via-point net's guess refined by VP-STO (CMA-ES from its via-points with a
+    /// small step size) until it passes the validation; cold VP-STO if it does not.
+    VpstoHybrid,
+    /// The control net's rollout as the first solve's guess of iLQR-MPC; cold iLQR-MPC
+    /// if that run fails the validation.
+    OcHybrid,
 }
 
 impl Planner {
-    pub const ALL: [Planner; 4] = [Planner::Vpsto, Planner::Ilqr, Planner::VpstoNet, Planner::OcNet];
+    pub const ALL: [Planner; 6] = [
+        Planner::Vpsto,
+        Planner::Ilqr,
+        Planner::VpstoNet,
+        Planner::OcNet,
+        Planner::VpstoHybrid,
+        Planner::OcHybrid,
+    ];
     pub const EXPERTS: [Planner; 2] = [Planner::Vpsto, Planner::Ilqr];
     /// The machine names, in [`Planner::ALL`]'s order.
-    pub const NAMES: [&'static str; 4] = ["vpsto", "ilqr", "vpsto-net", "oc-net"];
+    pub const NAMES: [&'static str; 6] = ["vpsto", "ilqr", "vpsto-net", "oc-net", "vpsto-hybrid", "oc-hybrid"];
+    /// The hybrids: a network's guess refined by its expert.
+    pub const HYBRIDS: [Planner; 2] = [Planner::VpstoHybrid, Planner::OcHybrid];
 
     /// Machine name (CLI value, JSON `planner` key).
     pub fn name(self) -> &'static str {
@@ -39,6 +54,8 @@ impl Planner {
             Planner::Ilqr => "iLQR-MPC",
             Planner::VpstoNet => "via-point net",
             Planner::OcNet => "control net",
+            Planner::VpstoHybrid => "VP-STO hybrid",
+            Planner::OcHybrid => "iLQR hybrid",
         }
     }
 
@@ -46,17 +63,22 @@ impl Planner {
     pub fn policy(self) -> Option<Policy> {
         match self {
             Planner::Vpsto | Planner::Ilqr => None,
-            Planner::VpstoNet => Some(Policy::ViaPoint),
-            Planner::OcNet => Some(Policy::Control),
+            Planner::VpstoNet | Planner::VpstoHybrid => Some(Policy::ViaPoint),
+            Planner::OcNet | Planner::OcHybrid => Some(Policy::Control),
         }
     }
 
-    /// The expert a network imitates (itself for an expert).
+    /// The expert a network imitates or a hybrid refines with (itself for an expert).
     pub fn expert(self) -> Planner {
         match self {
-            Planner::Vpsto | Planner::VpstoNet => Planner::Vpsto,
-            Planner::Ilqr | Planner::OcNet => Planner::Ilqr,
+            Planner::Vpsto | Planner::VpstoNet | Planner::VpstoHybrid => Planner::Vpsto,
+            Planner::Ilqr | Planner::OcNet | Planner::OcHybrid => Planner::Ilqr,
         }
+    }
+
+    /// A network's guess refined by its expert.
+    pub fn is_hybrid(self) -> bool {
+        Planner::HYBRIDS.contains(&self)
     }
 }
 

@@ -14,7 +14,8 @@ pub mod constraints;
 pub mod guess;
 pub mod mpc;
 pub use mpc::{
-    GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from, plan_mpc_with,
+    GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from, plan_mpc_warm,
+    plan_mpc_with,
 };
 
 pub use al_ilqr::{AlIlqr, CostWeights, IlqrSettings, SolveReport};

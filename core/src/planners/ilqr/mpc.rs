@@ -193,6 +193,34 @@ pub fn plan_mpc_with(
     settings: &MpcSettings,
     control: &RunControl,
 ) -> MpcReport {
+    plan_mpc_guessed(model, scene, x0, goal_qa, settings, None, control)
+}
+
+/// [`plan_mpc_with`] whose first solve is warm-started from `guess` (a control sequence,
+/// e.g. a control network's rollout: cut or padded with zeros to the horizon) instead of
+/// the lift–swing–lower guess, and not retried from another guess: a caller that needs a
+/// plan whatever the guess runs the cold MPC when this one fails.
+pub fn plan_mpc_warm(
+    model: &Model,
+    scene: &Scene,
+    x0: &State,
+    goal_qa: &ActuatedVector,
+    settings: &MpcSettings,
+    guess: &[ActuatedVector],
+    control: &RunControl,
+) -> MpcReport {
+    plan_mpc_guessed(model, scene, x0, goal_qa, settings, Some(guess), control)
+}
+
+fn plan_mpc_guessed(
+    model: &Model,
+    scene: &Scene,
+    x0: &State,
+    goal_qa: &ActuatedVector,
+    settings: &MpcSettings,
+    warm: Option<&[ActuatedVector]>,
+    control: &RunControl,
+) -> MpcReport {
     let t0 = Instant::now();
     let n = settings.ilqr.horizon;
     let mut solver = AlIlqr::new(model, scene, goal_qa, settings.ilqr);
@@ -202,20 +230,25 @@ pub fn plan_mpc_with(
     // First guess: lift–swing–lower (the start is parked between the stake walls, so the
     // direct path is nearly always blocked); retried from zero controls if that solve
     // ends infeasible or short of the goal, keeping the better (feasible first, then
-    // closer to the goal).
-    let guesses = [lift_swing_guess(model, x0, goal_qa, n), vec![ActuatedVector::zeros(); n]];
-    solver.initialize(x0, guesses[0].clone());
+    // closer to the goal). A warm start uses the given guess alone.
+    let first = match warm {
+        Some(g) => (0..n).map(|k| g.get(k).copied().unwrap_or_else(ActuatedVector::zeros)).collect(),
+        None => lift_swing_guess(model, x0, goal_qa, n),
+    };
+    solver.initialize(x0, first);
     let mut initial_solve = solver.solve();
     let mut iterations = initial_solve.iterations;
-    let mut used_lift_guess = true;
+    let mut used_lift_guess = warm.is_none();
     let terminal_error = |s: &AlIlqr| (s.xs[n] - s.goal()).fixed_rows::<7>(0).amax();
     let tol_c = 10.0 * settings.ilqr.constraint_tolerance;
     let score = |s: &AlIlqr, r: &SolveReport| (r.max_violation > tol_c, terminal_error(s));
-    if terminal_error(&solver) > settings.retry_terminal_error || initial_solve.max_violation > tol_c {
+    if warm.is_none()
+        && (terminal_error(&solver) > settings.retry_terminal_error || initial_solve.max_violation > tol_c)
+    {
         let first_us = solver.us.clone();
         let first_report = initial_solve.clone();
         let first_score = score(&solver, &initial_solve);
-        solver.initialize(x0, guesses[1].clone());
+        solver.initialize(x0, vec![ActuatedVector::zeros(); n]);
         let r = solver.solve();
         iterations += r.iterations;
         if score(&solver, &r) < first_score {

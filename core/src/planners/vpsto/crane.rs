@@ -8,6 +8,8 @@ use super::optimize::eval_population;
 use super::{Rollouts, ViaPointSpace};
 use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
+use crate::dynamics::grapple_energy;
+use crate::planners::swing::SwingReplay;
 use crate::planners::validation::{Validation, validate};
 use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, Spline, crane_trajectory};
@@ -54,6 +56,15 @@ pub struct VpstoSettings {
     pub seed: u64,
     /// Evaluate the population on the rayon pool (ignored without the `parallel` feature).
     pub parallel: bool,
+    /// Swing-aware planning: the dense validation that decides restarts and refinement
+    /// also replays the plan with the grapple swinging ([`SwingReplay`], the settling
+    /// after the motion included); a plan that collides there is refined by short
+    /// searches whose cost also sees the swinging grapple (clearance penalties at its
+    /// samples) and the final swing energy ([`VpstoSettings::swing_energy_weight`]).
+    pub swing_aware: bool,
+    /// Cost per unit of normalised final grapple energy in the swing-aware refinement, s.
+    /// 10 s: the settled threshold (0.01, about 8° of swing) weighs as 0.1 s of duration.
+    pub swing_energy_weight: f64,
 }
 
 impl Default for VpstoSettings {
@@ -77,6 +88,8 @@ impl Default for VpstoSettings {
             dt: 0.02,
             seed: 1,
             parallel: true,
+            swing_aware: false,
+            swing_energy_weight: 10.0,
         }
     }
 }
@@ -96,6 +109,56 @@ pub struct VpstoResult {
     /// Wall-clock compute time, s (searches and the dense validations that decide restarts).
     pub compute_time_s: f64,
     pub validation: Validation,
+    /// The swing-aware replay found no collision (motion and settling); `None` where it
+    /// was not run (plain VP-STO).
+    pub swing_collision_free: Option<bool>,
+}
+
+/// Does `traj` pass the dense validation and, with `swing_aware`, the swing-aware replay?
+/// (validation, swing verdict: `None` when not asked; a replay error counts as a failure).
+pub(crate) fn check_plan(
+    model: &Model,
+    checker: &CollisionChecker,
+    traj: &Trajectory,
+    goal: &ActuatedVector,
+    swing_aware: bool,
+) -> (Validation, Option<bool>) {
+    let mut c = checker.clone();
+    let validation = validate(model, &mut c, traj, goal);
+    let swing = (swing_aware && validation.collision_free).then(|| {
+        SwingReplay::new(model).replay(model, &mut c, traj, goal).is_ok_and(|r| r.report.collision_free)
+    });
+    let swing = if swing_aware && !validation.collision_free { Some(false) } else { swing };
+    (validation, swing)
+}
+
+/// Swing-aware part of a candidate's cost: its trajectory (minimal duration, sampled at
+/// `settings.dt`) replayed with the grapple swinging; the clearance penalties of
+/// [`crane_cost`] at its samples (averaged the same way) plus the final swing energy.
+fn swing_cost(
+    model: &Model,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    space: &ViaPointSpace,
+    x: &[f64],
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+) -> f64 {
+    let spline = space.spline(x);
+    let t = spline.exact_min_duration(&space.v_max, &space.a_max);
+    let traj = crane_trajectory(&spline, t, settings.dt, hanging);
+    let Ok(swung) = SwingReplay::new(model).swing(model, &traj) else {
+        return settings.collision_penalty * 10.0;
+    };
+    let mut penalty = 0.0;
+    for q in &swung.q {
+        if let Some(d) = checker.clearance_below(model, data, q, settings.clearance) {
+            penalty += settings.collision_penalty + settings.depth_penalty * (settings.clearance - d);
+        }
+    }
+    let (q, qd) = (swung.q.last().unwrap(), swung.qd.last().unwrap());
+    let energy = grapple_energy(model, data, q, qd).normalized;
+    penalty / swung.q.len() as f64 * 10.0 + settings.swing_energy_weight * energy
 }
 
 /// Cost of one crane candidate with its own scratch.
@@ -167,7 +230,7 @@ pub fn plan_with(
         settings.eval_points,
     );
     let x0 = initial_guess(model, checker, &space, settings, &hanging);
-    let mut best: Option<(Attempt, Trajectory, Validation)> = None;
+    let mut best: Option<(Attempt, Trajectory, Validation, Option<bool>)> = None;
     let mut iterations = 0;
     let mut attempts = 0;
     for attempt in 0..=settings.restarts {
@@ -177,20 +240,23 @@ pub fn plan_with(
             search_and_refine(model, checker, &space, &x0, start, goal, settings, &hanging, seed, control);
         iterations += a.iterations;
         let trajectory = crane_trajectory(&space.spline(&a.x), a.duration, settings.dt, &hanging);
-        let validation = validate(model, &mut checker.clone(), &trajectory, goal);
+        let (validation, swing) = check_plan(model, checker, &trajectory, goal, settings.swing_aware);
+        let free = validation.collision_free && swing != Some(false);
         let better = match &best {
             None => true,
-            Some((b, _, v)) => (validation.collision_free, -a.duration) > (v.collision_free, -b.duration),
+            Some((b, _, v, sw)) => {
+                (free, validation.collision_free, -a.duration)
+                    > (v.collision_free && *sw != Some(false), v.collision_free, -b.duration)
+            }
         };
-        let free = validation.collision_free;
         if better {
-            best = Some((a, trajectory, validation));
+            best = Some((a, trajectory, validation, swing));
         }
         if free || control.cancelled() {
             break;
         }
     }
-    let (a, trajectory, validation) = best.expect("at least one attempt");
+    let (a, trajectory, validation, swing_collision_free) = best.expect("at least one attempt");
     let mut stop = a.stop;
     if attempts > 1 {
         stop.detail = format!("{}; {attempts} searches (restarts after a collision)", stop.detail);
@@ -205,6 +271,105 @@ pub fn plan_with(
         stop,
         compute_time_s,
         validation,
+        swing_collision_free,
+    }
+}
+
+/// The via-point search started from given via-points (a network's guess): CMA-ES with
+/// mean `via` (the N − 2 free via-points `[q1 q2 q3 q4 q7]`), step size `sigma` (whitened
+/// coordinates) and at most `generations` generations, over the K phases plus those where
+/// the guess collides between them. The guess itself is checked first; the search stops at
+/// the first penalty-free best candidate that passes the dense validation (and, with
+/// `swing_aware`, the swing-aware replay). The result carries the true validation of what
+/// it returns (the guess or the best candidate found): a caller falls back when it fails.
+#[allow(clippy::too_many_arguments)]
+pub fn refine_from(
+    model: &Model,
+    checker: &CollisionChecker,
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    via: &[ActuatedVector],
+    settings: &VpstoSettings,
+    sigma: f64,
+    generations: usize,
+    swing_aware: bool,
+    control: &RunControl,
+) -> VpstoResult {
+    let t0 = web_time::Instant::now();
+    let hanging = HangingOffset::new(model);
+    let limits = &model.limits;
+    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
+    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
+    let space = ViaPointSpace::new(
+        start.as_slice(),
+        goal.as_slice(),
+        &v_max,
+        &a_max,
+        settings.n_knots,
+        settings.eval_points,
+    );
+    let rows: Vec<Vec<f64>> = via.iter().map(|v| v.iter().copied().collect()).collect();
+    let x0 = space.whiten(&rows);
+    let trajectory_of = |x: &[f64]| {
+        let spline = space.spline(x);
+        let t = spline.exact_min_duration(&space.v_max, &space.a_max);
+        (crane_trajectory(&spline, t, settings.dt, &hanging), t)
+    };
+    let passes = |x: &[f64]| {
+        let (traj, _) = trajectory_of(x);
+        let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
+        v.collision_free && sw != Some(false)
+    };
+    let (x, iterations, stop) = if passes(&x0) {
+        (x0, 0, StopReason::new(StopKind::Converged, "the guess passed the validation"))
+    } else {
+        let mut phases = space.basis.phases.clone();
+        phases.extend(colliding_phases(model, checker, &space.spline(&x0), &hanging, 1000));
+        phases.sort_by(f64::total_cmp);
+        phases.dedup();
+        let refined = ViaPointSpace::with_phases(
+            start.as_slice(),
+            goal.as_slice(),
+            &v_max,
+            &a_max,
+            settings.n_knots,
+            &phases,
+            settings.eval_points,
+        );
+        let progress = |it: usize| control.report(it as f64 / generations.max(1) as f64);
+        let search_control = RunControl { cancel: control.cancel, progress: None };
+        let extras = SearchExtras { swing_cost: false, accept: Some(&passes) };
+        let (x, _, it, stop) = search(
+            model,
+            checker,
+            &refined,
+            &x0,
+            settings,
+            &hanging,
+            sigma,
+            generations,
+            settings.seed,
+            &search_control,
+            &progress,
+            extras,
+        );
+        (x, it, stop)
+    };
+    let (trajectory, duration) = trajectory_of(&x);
+    let (validation, swing_collision_free) = check_plan(model, checker, &trajectory, goal, swing_aware);
+    let mut d = Data::new(model);
+    let ro = space.rollout(&x);
+    let cost = crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut d);
+    VpstoResult {
+        via_points: space.via_points(&x).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
+        trajectory,
+        duration,
+        cost,
+        iterations,
+        stop,
+        compute_time_s: t0.elapsed().as_secs_f64(),
+        validation,
+        swing_collision_free,
     }
 }
 
@@ -250,6 +415,7 @@ fn search_and_refine(
         seed,
         &search_control,
         &progress,
+        SearchExtras::default(),
     );
     done.set(iterations);
     let mut phases = space.basis.phases.clone();
@@ -286,6 +452,7 @@ fn search_and_refine(
             seed + 1 + round as u64,
             &search_control,
             &progress,
+            SearchExtras::default(),
         );
         done.set(done.get() + it);
         xb = x;
@@ -296,6 +463,40 @@ fn search_and_refine(
             stop.detail.split("; refined").next().unwrap_or(""),
             round + 1
         );
+    }
+    if settings.swing_aware {
+        let passes = |x: &[f64]| {
+            let spline = space.spline(x);
+            let t = spline.exact_min_duration(&space.v_max, &space.a_max);
+            let traj = crane_trajectory(&spline, t, settings.dt, hanging);
+            check_plan(model, checker, &traj, goal, true).1 == Some(true)
+        };
+        let mut round = 0;
+        while round < settings.refine_rounds && !control.cancelled() && !passes(&xb) {
+            let extras = SearchExtras { swing_cost: true, accept: Some(&passes) };
+            let (x, f, it, _) = search(
+                model,
+                checker,
+                space,
+                &xb,
+                settings,
+                hanging,
+                settings.sigma0 * 0.2,
+                settings.refine_iterations,
+                seed + 101 + round as u64,
+                &search_control,
+                &progress,
+                extras,
+            );
+            done.set(done.get() + it);
+            xb = x;
+            fb = f;
+            iterations += it;
+            round += 1;
+        }
+        if round > 0 {
+            stop.detail = format!("{}; {round} swing-aware refinement(s)", stop.detail);
+        }
     }
     // The search keeps the limits at the K phases (as the thesis and the reference); the
     // returned time scaling keeps them everywhere.
@@ -328,6 +529,40 @@ fn colliding_phases(
     out
 }
 
+/// What a [`search`] does beyond the crane cost.
+#[derive(Clone, Copy, Default)]
+struct SearchExtras<'a> {
+    /// Add [`swing_cost`] to every candidate's cost.
+    swing_cost: bool,
+    /// Stop at the first penalty-free best candidate this accepts.
+    accept: Option<&'a dyn Fn(&[f64]) -> bool>,
+}
+
+/// [`swing_cost`] of every candidate of `pop` (row per candidate) added to `values`.
+fn add_swing_costs(
+    model: &Model,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    space: &ViaPointSpace,
+    checker: &CollisionChecker,
+    pop: &[f64],
+    values: &mut [f64],
+) {
+    let dim = space.dim();
+    let one = |x: &[f64], v: &mut f64| {
+        *v += swing_cost(model, settings, hanging, space, x, &mut checker.clone(), &mut Data::new(model));
+    };
+    #[cfg(feature = "parallel")]
+    if settings.parallel {
+        use rayon::prelude::*;
+        pop.par_chunks(dim).zip(values.par_iter_mut()).for_each(|(x, v)| one(x, v));
+        return;
+    }
+    for (x, v) in pop.chunks(dim).zip(values.iter_mut()) {
+        one(x, v);
+    }
+}
+
 /// One CMA-ES search over `space` from `x0`: (best x, its cost, generations, stop reason).
 #[allow(clippy::too_many_arguments)]
 fn search(
@@ -342,6 +577,7 @@ fn search(
     seed: u64,
     control: &RunControl,
     generation_done: &dyn Fn(usize),
+    extra: SearchExtras,
 ) -> (Vec<f64>, f64, usize, StopReason) {
     let options = CmaesOptions {
         popsize: Some(settings.population),
@@ -367,6 +603,7 @@ fn search(
     let mut ro = space.rollout(&[]);
     let mut values = vec![0.0; settings.population];
     let mut best_hist: Vec<f64> = Vec::new();
+    let mut checked: Option<Vec<f64>> = None;
     let stop = loop {
         if let Some(s) = es.stop() {
             break s;
@@ -377,10 +614,25 @@ fn search(
         generation_done(es.generation());
         let pop = es.ask().to_vec();
         eval_population(space, &pop, &mut values, settings.parallel, &mut ro, &cost);
+        if extra.swing_cost {
+            add_swing_costs(model, settings, hanging, space, checker, &pop, &mut values);
+        }
         es.tell(&values);
-        let (_, fb) = es.best();
+        let (xb, fb) = es.best();
         best_hist.push(fb);
         let n = best_hist.len();
+        if let Some(accept) = extra.accept
+            && checked.as_deref() != Some(xb)
+            && is_penalty_free(space, xb, model, checker, hanging)
+        {
+            checked = Some(xb.to_vec());
+            if accept(xb) {
+                break StopReason {
+                    kind: StopKind::Converged,
+                    detail: format!("best candidate passed the validation after {n} generations"),
+                };
+            }
+        }
         if n > settings.stall_iterations
             && best_hist[n - 1 - settings.stall_iterations] - fb < settings.tol_cost
             && is_penalty_free(space, es.best().0, model, checker, hanging)

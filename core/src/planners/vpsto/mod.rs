@@ -29,7 +29,7 @@ mod products;
 mod rollout;
 mod space;
 
-pub use crane::{VpstoResult, VpstoSettings, plan, plan_with};
+pub use crane::{VpstoResult, VpstoSettings, plan, plan_with, refine_from};
 pub use optimize::{OptimizeResult, optimize, per_candidate};
 pub use rollout::{Rollouts, SegmentSamples};
 pub use space::ViaPointSpace;
