@@ -44,7 +44,8 @@ pub struct ProblemArgs {
 pub struct PlanArgs {
     #[command(flatten)]
     problem: ProblemArgs,
-    /// Planner: an expert (vpsto, ilqr) or a network (vpsto-net, oc-net).
+    /// Planner: an expert (vpsto, ilqr), a network (vpsto-net, oc-net) or a hybrid
+    /// (vpsto-hybrid, oc-hybrid: the network's guess refined by its expert, validated).
     #[arg(long, value_parser = super::args::planner_parser())]
     planner: Planner,
     /// Network file for vpsto-net / oc-net (from `craneplan train`); default: the shipped
@@ -63,6 +64,10 @@ pub struct PlanArgs {
     /// Also write a Rerun recording of the run (`.rrd`; see `craneplan record`).
     #[arg(long, value_name = "FILE")]
     rerun: Option<PathBuf>,
+    /// VP-STO (and the VP-STO hybrid's fallback): validate and refine against the
+    /// swinging grapple, final swing energy in the refinement's cost.
+    #[arg(long)]
+    swing_aware: bool,
 }
 
 /// The scenario of `a` with its command-line overrides applied, validated.
@@ -136,7 +141,9 @@ pub fn problem(g: &Globals, a: &ProblemArgs) -> Result<Problem> {
 
 pub fn plan(g: &Globals, a: &PlanArgs) -> Result<ExitCode> {
     let p = problem(g, &a.problem)?;
-    let outcome = super::planners::run(g, a.planner, &p, a.seed, a.model.as_deref())?;
+    let mut settings = craneplan::planning::PlannerSettings::seeded(a.seed);
+    settings.vpsto.swing_aware = a.swing_aware;
+    let outcome = super::planners::run_with(g, a.planner, &p, &settings, a.model.as_deref())?;
     let mut checker = CollisionChecker::new(&g.model, &p.scenario.scene());
     let metrics = outcome.metrics(&g.model, &p, &mut checker);
     let v = metrics.validation;

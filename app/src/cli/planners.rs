@@ -17,8 +17,19 @@ pub fn run(
     seed: u64,
     model: Option<&Path>,
 ) -> Result<PlanOutcome> {
+    run_with(g, planner, p, &PlannerSettings::seeded(seed), model)
+}
+
+/// [`run`] with the given settings.
+pub fn run_with(
+    g: &Globals,
+    planner: Planner,
+    p: &Problem,
+    settings: &PlannerSettings,
+    model: Option<&Path>,
+) -> Result<PlanOutcome> {
     let network = model.map_or(NetworkChoice::Shipped, NetworkChoice::File);
-    plan(&g.model, planner, p, &PlannerSettings::seeded(seed), network, &RunControl::default()).map_err(|e| {
+    plan(&g.model, planner, p, settings, network, &RunControl::default()).map_err(|e| {
         match e {
             PlanError::NoShippedNetwork { .. } => anyhow::anyhow!("{e}: pass --model FILE"),
             e => e.into(),

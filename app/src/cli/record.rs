@@ -125,8 +125,8 @@ pub fn record_cmd(g: &Globals, a: &RecordArgs) -> Result<ExitCode> {
     for (k, p) in problems.iter().enumerate() {
         for &kind in &planners {
             let network = match kind {
-                Planner::VpstoNet => a.via_point_model.as_deref(),
-                Planner::OcNet => a.control_model.as_deref(),
+                Planner::VpstoNet | Planner::VpstoHybrid => a.via_point_model.as_deref(),
+                Planner::OcNet | Planner::OcHybrid => a.control_model.as_deref(),
                 _ => None,
             }
             .map_or(NetworkChoice::Shipped, NetworkChoice::File);

@@ -22,6 +22,8 @@ pub struct PlanRequest {
     pub planner: Planner,
     /// The workbench's problem revision at the start (stale marking).
     pub problem_revision: u64,
+    /// The settings the planner runs with (the workbench's).
+    pub settings: PlannerSettings,
 }
 
 /// A running planner.
@@ -97,12 +99,12 @@ impl Job {
     }
 }
 
-/// One planner run with default settings (thesis Tables 4.2 / 4.3), as `craneplan plan`,
-/// validated densely on the worker.
+/// One planner run with the request's settings (by default the thesis' Tables 4.2 / 4.3,
+/// as `craneplan plan`), validated densely on the worker.
 pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
     let outcome =
-        plan(m, r.planner, &r.problem, &PlannerSettings::seeded(1), NetworkChoice::Shipped, control)
+        plan(m, r.planner, &r.problem, &r.settings, NetworkChoice::Shipped, control)
             .map_err(|e| e.to_string())?;
     if outcome.trajectory.is_empty() {
         return Err(format!("no trajectory ({})", outcome.stop));

@@ -20,6 +20,8 @@ pub fn crane_color(planner: Planner) -> [f32; 3] {
         Planner::Ilqr => [0.22, 0.22, 0.23],
         Planner::VpstoNet => [0.035, 0.035, 0.04],
         Planner::OcNet => [0.02, 0.045, 0.06],
+        Planner::VpstoHybrid => [0.30, 0.32, 0.40],
+        Planner::OcHybrid => [0.32, 0.26, 0.30],
     }
 }
 

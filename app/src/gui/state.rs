@@ -117,6 +117,8 @@ pub struct State {
     pub problem_revision: u64,
     /// Re-run the networks on every change of goal or obstacles (they take microseconds).
     pub live_networks: bool,
+    /// Settings of the planners run on the worker (experts, hybrids).
+    pub settings: PlannerSettings,
     /// Networks loaded from files (via-point, control); otherwise the shipped ones.
     pub loaded: [Option<LoadedNetwork>; 2],
     /// Why a network planner has no result now (no network for this scenario, a shape
@@ -164,6 +166,7 @@ impl State {
             results: Vec::new(),
             problem_revision: 0,
             live_networks: true,
+            settings: PlannerSettings::seeded(1),
             loaded: [None, None],
             network_problem: [None, None],
             timeline: Timeline::default(),
@@ -522,6 +525,7 @@ impl State {
             problem,
             planner,
             problem_revision: self.problem_revision,
+            settings: self.settings.clone(),
         };
         self.job = Some(Job::spawn(request, repaint));
         self.status = format!("{} running...", planner.label());

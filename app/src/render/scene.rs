@@ -50,9 +50,15 @@ pub struct Path {
 }
 
 /// Colour of a planner's path, in `PlannerKind` order: VP-STO blue, iLQR magenta,
-/// via-point net orange, control net green.
-pub const PATH_COLORS: [[f32; 3]; 4] =
-    [[0.05, 0.25, 0.95], [0.80, 0.05, 0.65], [0.95, 0.40, 0.02], [0.05, 0.55, 0.10]];
+/// via-point net orange, control net green, VP-STO hybrid cyan, iLQR hybrid dark red.
+pub const PATH_COLORS: [[f32; 3]; 6] = [
+    [0.05, 0.25, 0.95],
+    [0.80, 0.05, 0.65],
+    [0.95, 0.40, 0.02],
+    [0.05, 0.55, 0.10],
+    [0.02, 0.70, 0.80],
+    [0.55, 0.05, 0.05],
+];
 
 /// Everything the view shows, as plain data (built by the CLI or the workbench).
 #[derive(Clone, Debug, PartialEq)]

@@ -20,7 +20,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
     } else {
         let ok = state.goal_valid();
         ui.horizontal(|ui| {
-            for planner in Planner::EXPERTS {
+            for planner in Planner::EXPERTS.into_iter().chain(Planner::HYBRIDS) {
                 let b = ui.add_enabled(ok, egui::Button::new(format!("Plan with {}", planner.label())));
                 if b.clicked() {
                     let c = ctx.clone();
@@ -31,6 +31,8 @@ pub fn show(ui: &mut egui::Ui, state: &mut State) {
         if !ok {
             ui.small("Needs a valid goal and scene.");
         }
+        ui.checkbox(&mut state.settings.vpsto.swing_aware, "VP-STO swing-aware")
+            .on_hover_text("Validate and refine VP-STO's plans with the grapple swinging");
     }
     ui.horizontal(|ui| {
         if ui.checkbox(&mut state.live_networks, "networks follow every edit").changed()

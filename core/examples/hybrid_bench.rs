@@ -1,0 +1,132 @@
+//! Hybrid planners against their cold experts, and swing-aware VP-STO against plain
+//! VP-STO, on the same goals in the same run.
+//!
+//! `cargo run --release -p craneplan --example hybrid_bench -- <none|wall|trees> <count> [seed] [vpsto|ilqr|both]`
+//!
+//! Problem `k` is problem `k` of a data-set spec with the given seed (trees: a new layout
+//! every 10 goals). Per planner: median compute time, median duration, dense and
+//! swing-aware collisions; per hybrid: median ratios to the cold expert on the same goal,
+//! and how often it fell back. One CSV line per plan on stderr.
+
+use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+use craneplan::model::Model;
+use craneplan::planners::RunControl;
+use craneplan::planning::{NetworkChoice, PlanDetails, Planner, PlannerSettings, plan};
+use craneplan::collision::CollisionChecker;
+use craneplan::eval::stats::median;
+
+#[derive(Default)]
+struct Tally {
+    compute: Vec<f64>,
+    duration: Vec<f64>,
+    dense: usize,
+    swing: usize,
+    runs: usize,
+    fallbacks: usize,
+    generations: Vec<f64>,
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
+    let count: usize = args.get(2).map_or(30, |s| s.parse().expect("count"));
+    let seed: u64 = args.get(3).map_or(424_242, |s| s.parse().expect("seed"));
+    let which = args.get(4).map_or("both", String::as_str);
+    let model = Model::default_crane();
+    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
+    spec.per_layout = 10;
+    let mut planners = Vec::new();
+    if which != "ilqr" {
+        planners.extend(["vpsto", "vpsto-swing", "vpsto-hybrid"]);
+    }
+    if which != "vpsto" {
+        planners.extend(["ilqr", "oc-hybrid"]);
+    }
+    let mut tallies: Vec<Tally> = planners.iter().map(|_| Tally::default()).collect();
+    let mut ratios: Vec<(Vec<f64>, Vec<f64>)> = planners.iter().map(|_| (Vec::new(), Vec::new())).collect();
+    let none = RunControl::default();
+    eprintln!("k,planner,compute_s,duration_s,dense_free,swing_free,source,generations");
+    for k in 0..count {
+        let Some(sampled) = spec.problem(&model, k) else { continue };
+        let Ok(problem) = craneplan::planning::Problem::new(&model, sampled.scenario, None, sampled.goal) else {
+            continue;
+        };
+        let mut checker = CollisionChecker::new(&model, &problem.scenario.scene());
+        let mut row: Vec<Option<(f64, f64)>> = vec![None; planners.len()];
+        for (i, name) in planners.iter().enumerate() {
+            let mut settings = PlannerSettings::seeded(spec.expert_seed(k));
+            let planner = match *name {
+                "vpsto-swing" => {
+                    settings.vpsto.swing_aware = true;
+                    Planner::Vpsto
+                }
+                n => n.parse().unwrap(),
+            };
+            let o = match plan(&model, planner, &problem, &settings, NetworkChoice::Shipped, &none) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("{k},{name},error,{e}");
+                    continue;
+                }
+            };
+            let m = o.metrics(&model, &problem, &mut checker);
+            let dense_free = m.validation.collision_free;
+            let swing_free = m.swing.as_ref().is_ok_and(|s| s.report.collision_free);
+            let (source, gens) = match &o.details {
+                PlanDetails::VpstoHybrid { source, generations, .. } => (format!("{source:?}"), *generations),
+                PlanDetails::OcHybrid { source, iterations, .. } => (format!("{source:?}"), *iterations),
+                PlanDetails::Vpsto { iterations, .. } | PlanDetails::Ilqr { iterations, .. } => {
+                    (String::new(), *iterations)
+                }
+                _ => (String::new(), 0),
+            };
+            let t = &mut tallies[i];
+            t.runs += 1;
+            t.compute.push(o.compute_time_s);
+            t.duration.push(o.trajectory.duration());
+            t.dense += usize::from(!dense_free);
+            t.swing += usize::from(!swing_free);
+            t.fallbacks += usize::from(source == "Fallback");
+            t.generations.push(gens as f64);
+            row[i] = Some((o.compute_time_s, o.trajectory.duration()));
+            eprintln!(
+                "{k},{name},{:.4},{:.3},{dense_free},{swing_free},{source},{gens}",
+                o.compute_time_s,
+                o.trajectory.duration()
+            );
+        }
+        // Ratios to the cold expert of the same goal.
+        for (i, name) in planners.iter().enumerate() {
+            let base = if name.starts_with("vpsto") { "vpsto" } else { "ilqr" };
+            if *name == base {
+                continue;
+            }
+            let j = planners.iter().position(|p| *p == base).unwrap();
+            if let (Some(a), Some(b)) = (row[i], row[j]) {
+                ratios[i].0.push(a.0 / b.0);
+                ratios[i].1.push(a.1 / b.1);
+            }
+        }
+    }
+    println!("scenario {} / {count} goals / seed {seed}", kind.name());
+    println!(
+        "| planner | runs | median compute s | median duration s | compute / cold (median) | duration / cold (median) | dense collisions | swing-aware collisions | fallbacks | median generations/iterations |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (i, name) in planners.iter().enumerate() {
+        let t = &tallies[i];
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            t.runs,
+            f(median(&t.compute)),
+            f(median(&t.duration)),
+            f(median(&ratios[i].0)),
+            f(median(&ratios[i].1)),
+            t.dense,
+            t.swing,
+            t.fallbacks,
+            f(median(&t.generations)),
+        );
+    }
+}

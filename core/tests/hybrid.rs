@@ -1,0 +1,148 @@
+//! The hybrid planners (a network's guess refined by its expert) and swing-aware VP-STO:
+//! results are never worse than their validation says, the Refined/Fallback flag is
+//! honest, a warm start from an exact solution converges at once.
+
+use craneplan::collision::CollisionChecker;
+use craneplan::dynamics::state_at_rest;
+use craneplan::kinematics::hanging_configuration;
+use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+use craneplan::model::{ActuatedVector, Model};
+use craneplan::planners::RunControl;
+use craneplan::planners::ilqr::mpc::{plan_mpc_warm, plan_mpc_with};
+use craneplan::planners::validation::validate;
+use craneplan::planners::vpsto;
+use craneplan::planning::{
+    HybridSource, NetworkChoice, PlanDetails, PlanOutcome, Planner, PlannerSettings, Problem, plan,
+};
+use craneplan::scene::Scenario;
+use nalgebra::Vector3;
+
+fn problems(model: &Model, kind: ScenarioKind, n: usize) -> Vec<Problem> {
+    let spec = DatasetSpec::new(kind, Expert::Vpsto, n, 31);
+    (0..n)
+        .filter_map(|k| spec.problem(model, k))
+        .filter_map(|s| Problem::new(model, s.scenario, None, s.goal).ok())
+        .collect()
+}
+
+/// The flag a hybrid's details give and the verdicts recomputed from its trajectory.
+fn check_honest(model: &Model, p: &Problem, o: &PlanOutcome) -> bool {
+    let mut checker = CollisionChecker::new(model, &p.scenario.scene());
+    let m = o.metrics(model, p, &mut checker);
+    let swing_free = m.swing.as_ref().is_ok_and(|s| s.report.collision_free);
+    let (validated, source) = match &o.details {
+        PlanDetails::VpstoHybrid { validated, source, .. } | PlanDetails::OcHybrid { validated, source, .. } => {
+            (*validated, *source)
+        }
+        d => panic!("not a hybrid: {d:?}"),
+    };
+    // What the planner says it validated is the returned trajectory's own validation.
+    let fresh = validate(model, &mut checker, &o.trajectory, &p.goal_qa);
+    assert_eq!(o.validated, Some(fresh), "reported validation is the trajectory's");
+    if validated {
+        assert!(m.validation.collision_free && swing_free, "{source:?} claims validated but collides: {m:?}");
+    }
+    validated
+}
+
+/// On a few problems per scenario the VP-STO hybrid returns a plan that passes the dense and
+/// swing-aware validation, whenever it says so, and it says so wherever cold swing-aware
+/// VP-STO succeeds on the same problem.
+#[test]
+fn vpsto_hybrid_results_pass_their_validation() {
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    for kind in [ScenarioKind::None, ScenarioKind::Wall, ScenarioKind::Trees] {
+        for p in problems(&m, kind, 2) {
+            let settings = PlannerSettings::seeded(3);
+            let o = plan(&m, Planner::VpstoHybrid, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+            let ok = check_honest(&m, &p, &o);
+            if !ok {
+                let mut cold = settings.clone();
+                cold.vpsto.swing_aware = true;
+                let c = plan(&m, Planner::Vpsto, &p, &cold, NetworkChoice::Shipped, &none).unwrap();
+                let mut checker = CollisionChecker::new(&m, &p.scenario.scene());
+                assert!(!c.metrics(&m, &p, &mut checker).collision_free(), "{kind:?}: cold expert succeeds");
+            }
+        }
+    }
+}
+
+/// The iLQR hybrid likewise on the scenarios with a shipped control net's region (none, wall).
+#[test]
+fn oc_hybrid_results_pass_their_validation() {
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    for kind in [ScenarioKind::None, ScenarioKind::Wall] {
+        for p in problems(&m, kind, 2) {
+            let o = plan(&m, Planner::OcHybrid, &p, &PlannerSettings::seeded(3), NetworkChoice::Shipped, &none)
+                .unwrap();
+            let ok = check_honest(&m, &p, &o);
+            if let PlanDetails::OcHybrid { success, .. } = o.details {
+                assert!(!ok || success, "validated without reaching the goal");
+            }
+        }
+    }
+}
+
+/// A guess through the wall with no generations to repair it fails the refinement's
+/// validation; the hybrid then says Fallback and returns the cold expert's valid plan.
+#[test]
+fn a_bad_guess_falls_back() {
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    let p =
+        Problem::from_gripper_goal(&m, Scenario::wall(1.75), None, Vector3::new(2.5, 5.0, 1.0), 0.0).unwrap();
+    let checker = CollisionChecker::new(&m, &p.scenario.scene());
+    // Straight line in joint space, grapple low: through the stake wall / the wall.
+    let via: Vec<ActuatedVector> =
+        (1..=8).map(|i| p.start_qa + (p.goal_qa - p.start_qa) * (i as f64 / 9.0)).collect();
+    let s = vpsto::VpstoSettings::default();
+    let r = vpsto::refine_from(&m, &checker, &p.start_qa, &p.goal_qa, &via, &s, 0.1, 0, true, &none);
+    assert_eq!(r.iterations, 0);
+    assert!(!r.validation.collision_free, "the straight line collides");
+
+    let mut settings = PlannerSettings::seeded(3);
+    settings.hybrid.generations = 0;
+    settings.hybrid.sigma = 1e-9;
+    let o = plan(&m, Planner::VpstoHybrid, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+    let net = plan(&m, Planner::VpstoNet, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+    let mut c = CollisionChecker::new(&m, &p.scenario.scene());
+    let net_ok = net.metrics(&m, &p, &mut c).collision_free();
+    let PlanDetails::VpstoHybrid { source, validated, fallback_iterations, generations, .. } = o.details
+    else {
+        panic!()
+    };
+    assert_eq!(generations, 0);
+    // With no generations the result is the net's guess exactly when that guess is valid.
+    assert_eq!(source == HybridSource::Refined, net_ok, "net guess valid: {net_ok}");
+    assert_eq!(fallback_iterations.is_some(), !net_ok);
+    if source == HybridSource::Refined {
+        assert_eq!(o.trajectory, net.trajectory);
+    }
+    assert!(validated);
+}
+
+/// iLQR-MPC warm-started from its own applied controls: the first solve starts at a
+/// converged plan, so it needs (almost) no iterations and reaches the goal again.
+#[test]
+fn oc_warm_start_from_an_exact_solution_converges_immediately() {
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    let p = problems(&m, ScenarioKind::None, 1).remove(0);
+    let scene = p.scenario.scene();
+    let x0 = state_at_rest(&hanging_configuration(&m, &p.start_qa));
+    let s = PlannerSettings::default().mpc;
+    let cold = plan_mpc_with(&m, &scene, &x0, &p.goal_qa, &s, &none);
+    assert!(cold.success);
+    let us = cold.trajectory.u.clone().unwrap();
+    let warm = plan_mpc_warm(&m, &scene, &x0, &p.goal_qa, &s, &us, &none);
+    assert!(warm.success);
+    assert!(!warm.used_lift_guess);
+    assert!(
+        warm.initial_solve.iterations <= 3 && warm.initial_solve.iterations < cold.initial_solve.iterations,
+        "warm {} vs cold {} iterations",
+        warm.initial_solve.iterations,
+        cold.initial_solve.iterations
+    );
+}
