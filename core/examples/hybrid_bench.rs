@@ -8,12 +8,12 @@
 //! swing-aware collisions; per hybrid: median ratios to the cold expert on the same goal,
 //! and how often it fell back. One CSV line per plan on stderr.
 
+use craneplan::collision::CollisionChecker;
+use craneplan::eval::stats::median;
 use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::model::Model;
 use craneplan::planners::RunControl;
 use craneplan::planning::{NetworkChoice, PlanDetails, Planner, PlannerSettings, plan};
-use craneplan::collision::CollisionChecker;
-use craneplan::eval::stats::median;
 
 #[derive(Default)]
 struct Tally {
@@ -48,7 +48,8 @@ fn main() {
     eprintln!("k,planner,compute_s,duration_s,dense_free,swing_free,source,generations");
     for k in 0..count {
         let Some(sampled) = spec.problem(&model, k) else { continue };
-        let Ok(problem) = craneplan::planning::Problem::new(&model, sampled.scenario, None, sampled.goal) else {
+        let Ok(problem) = craneplan::planning::Problem::new(&model, sampled.scenario, None, sampled.goal)
+        else {
             continue;
         };
         let mut checker = CollisionChecker::new(&model, &problem.scenario.scene());

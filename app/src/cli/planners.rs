@@ -29,10 +29,8 @@ pub fn run_with(
     model: Option<&Path>,
 ) -> Result<PlanOutcome> {
     let network = model.map_or(NetworkChoice::Shipped, NetworkChoice::File);
-    plan(&g.model, planner, p, settings, network, &RunControl::default()).map_err(|e| {
-        match e {
-            PlanError::NoShippedNetwork { .. } => anyhow::anyhow!("{e}: pass --model FILE"),
-            e => e.into(),
-        }
+    plan(&g.model, planner, p, settings, network, &RunControl::default()).map_err(|e| match e {
+        PlanError::NoShippedNetwork { .. } => anyhow::anyhow!("{e}: pass --model FILE"),
+        e => e.into(),
     })
 }

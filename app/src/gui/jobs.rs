@@ -103,9 +103,8 @@ impl Job {
 /// as `craneplan plan`), validated densely on the worker.
 pub fn run(r: &PlanRequest, control: &RunControl) -> Result<PlanResult, String> {
     let m = &*r.model;
-    let outcome =
-        plan(m, r.planner, &r.problem, &r.settings, NetworkChoice::Shipped, control)
-            .map_err(|e| e.to_string())?;
+    let outcome = plan(m, r.planner, &r.problem, &r.settings, NetworkChoice::Shipped, control)
+        .map_err(|e| e.to_string())?;
     if outcome.trajectory.is_empty() {
         return Err(format!("no trajectory ({})", outcome.stop));
     }

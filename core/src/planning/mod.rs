@@ -14,7 +14,6 @@ pub use file::{FileValidation, SwingSamples, TRAJECTORY_FORMAT, TrajectoryFile, 
 pub use planner::Planner;
 pub use problem::{Problem, ProblemError};
 pub use run::{
-    HybridSettings, HybridSource, Metrics, NetworkChoice, NetworkSummary, PlanDetails, PlanError, PlanOutcome,
-    PlannerSettings,
-    network_for, plan,
+    HybridSettings, HybridSource, Metrics, NetworkChoice, NetworkSummary, PlanDetails, PlanError,
+    PlanOutcome, PlannerSettings, network_for, plan,
 };

@@ -33,7 +33,8 @@ impl Planner {
     ];
     pub const EXPERTS: [Planner; 2] = [Planner::Vpsto, Planner::Ilqr];
     /// The machine names, in [`Planner::ALL`]'s order.
-    pub const NAMES: [&'static str; 6] = ["vpsto", "ilqr", "vpsto-net", "oc-net", "vpsto-hybrid", "oc-hybrid"];
+    pub const NAMES: [&'static str; 6] =
+        ["vpsto", "ilqr", "vpsto-net", "oc-net", "vpsto-hybrid", "oc-hybrid"];
     /// The hybrids: a network's guess refined by its expert.
     pub const HYBRIDS: [Planner; 2] = [Planner::VpstoHybrid, Planner::OcHybrid];
 

@@ -476,7 +476,18 @@ fn vpsto_hybrid(
     let checker = CollisionChecker::new(model, &problem.scenario.scene());
     let h = settings.hybrid;
     let s = &settings.vpsto;
-    let r = vpsto::refine_from(model, &checker, start_qa, goal_qa, &via, s, h.sigma, h.generations, h.swing_aware, control);
+    let r = vpsto::refine_from(
+        model,
+        &checker,
+        start_qa,
+        goal_qa,
+        &via,
+        s,
+        h.sigma,
+        h.generations,
+        h.swing_aware,
+        control,
+    );
     let ok = |r: &vpsto::VpstoResult| r.validation.collision_free && r.swing_collision_free != Some(false);
     let generations = r.iterations;
     let (r, source, fallback_iterations) = if ok(&r) || control.cancelled() {
@@ -531,7 +542,8 @@ fn oc_hybrid(
     let in_training_domain = in_domain(&net, problem);
     let mut policy = ControlPolicy::new(net, obstacles.len()).map_err(policy_error)?;
     let x0 = state_at_rest(&hanging_configuration(model, start_qa));
-    let rollout = policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
+    let rollout =
+        policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
     let guess = rollout.trajectory.u.clone().unwrap_or_default();
     let h = settings.hybrid;
     let s = &settings.mpc;
