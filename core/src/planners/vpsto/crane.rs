@@ -529,13 +529,16 @@ fn colliding_phases(
     out
 }
 
+/// A test a candidate (whitened via-points) passes or fails.
+type Accept<'a> = dyn Fn(&[f64]) -> bool + 'a;
+
 /// What a [`search`] does beyond the crane cost.
 #[derive(Clone, Copy, Default)]
 struct SearchExtras<'a> {
     /// Add [`swing_cost`] to every candidate's cost.
     swing_cost: bool,
     /// Stop at the first penalty-free best candidate this accepts.
-    accept: Option<&'a dyn Fn(&[f64]) -> bool>,
+    accept: Option<&'a Accept<'a>>,
 }
 
 /// [`swing_cost`] of every candidate of `pop` (row per candidate) added to `values`.
