@@ -149,3 +149,27 @@ fn oc_warm_start_from_an_exact_solution_converges_immediately() {
         cold.initial_solve.iterations
     );
 }
+
+/// Problem 12 of the measurement set (none, seed 424242): plain VP-STO's plan is
+/// collision-free as planned but collides once the grapple swings; swing-aware VP-STO's
+/// passes the swing-aware replay.
+#[test]
+fn swing_aware_vpsto_passes_where_plain_vpsto_fails() {
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    let mut spec = DatasetSpec::new(ScenarioKind::None, Expert::Vpsto, 100, 424_242);
+    spec.per_layout = 10;
+    let s = spec.problem(&m, 12).unwrap();
+    let p = Problem::new(&m, s.scenario, None, s.goal).unwrap();
+    let mut settings = PlannerSettings::seeded(spec.expert_seed(12));
+    let mut checker = CollisionChecker::new(&m, &p.scenario.scene());
+    let plain = plan(&m, Planner::Vpsto, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+    let pm = plain.metrics(&m, &p, &mut checker);
+    assert!(pm.validation.collision_free);
+    assert!(!pm.swing.as_ref().unwrap().report.collision_free, "plain VP-STO collides swinging");
+    settings.vpsto.swing_aware = true;
+    let aware = plan(&m, Planner::Vpsto, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+    let am = aware.metrics(&m, &p, &mut checker);
+    assert!(am.validation.collision_free);
+    assert!(am.swing.as_ref().unwrap().report.collision_free, "swing-aware VP-STO does not");
+}
