@@ -315,10 +315,17 @@ pub fn refine_from(
         let t = spline.exact_min_duration(&space.v_max, &space.a_max);
         (crane_trajectory(&spline, t, settings.dt, &hanging), t)
     };
+    // The last candidate that passed, with its trajectory and checks (not checked twice).
+    type Passed = (Vec<f64>, Trajectory, f64, Validation, Option<bool>);
+    let passed: std::cell::RefCell<Option<Passed>> = std::cell::RefCell::new(None);
     let passes = |x: &[f64]| {
-        let (traj, _) = trajectory_of(x);
+        let (traj, t) = trajectory_of(x);
         let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
-        v.collision_free && sw != Some(false)
+        let ok = v.collision_free && sw != Some(false);
+        if ok {
+            *passed.borrow_mut() = Some((x.to_vec(), traj, t, v, sw));
+        }
+        ok
     };
     let (x, iterations, stop) = if passes(&x0) {
         (x0, 0, StopReason::new(StopKind::Converged, "the guess passed the validation"))
@@ -355,8 +362,14 @@ pub fn refine_from(
         );
         (x, it, stop)
     };
-    let (trajectory, duration) = trajectory_of(&x);
-    let (validation, swing_collision_free) = check_plan(model, checker, &trajectory, goal, swing_aware);
+    let (trajectory, duration, validation, swing_collision_free) = match passed.into_inner() {
+        Some((px, traj, t, v, sw)) if px == x => (traj, t, v, sw),
+        _ => {
+            let (traj, t) = trajectory_of(&x);
+            let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
+            (traj, t, v, sw)
+        }
+    };
     let mut d = Data::new(model);
     let ro = space.rollout(&x);
     let cost = crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut d);
