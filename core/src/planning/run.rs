@@ -39,7 +39,7 @@ pub struct PlannerSettings {
 }
 
 /// Settings of the hybrid planners ([`Planner::VpstoHybrid`], [`Planner::OcHybrid`]).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct HybridSettings {
     /// VP-STO hybrid: CMA-ES step size around the net's via-points (whitened
@@ -59,7 +59,7 @@ impl Default for HybridSettings {
 }
 
 /// Where a hybrid's result came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum HybridSource {
     /// The network's guess, refined by the expert (possibly in zero generations).
