@@ -201,3 +201,14 @@ def test_the_cli_reads_trajectory_files_written_here(cli, plans, tmp_path):
         assert run["collision_free"] == tr.validation["collision_free"]
         np.testing.assert_array_equal(run["goal_qa"], tr.goal_qa)
     assert (tmp_path / "py.rrd").stat().st_size > 0
+
+
+def test_hybrid_planners_refine_the_net_and_say_how(wall):
+    for planner, key in (("vpsto-hybrid", "vpsto_hybrid"), ("oc-hybrid", "oc_hybrid")):
+        tr = craneplan.plan(wall, GOAL, planner=planner)
+        s = tr.settings[key]
+        assert s["source"] in ("refined", "fallback")
+        # a hybrid's result is what its validation says: validated means collision-free
+        # with the grapple as planned and swinging
+        if s["validated"]:
+            assert tr.validation["collision_free"] and tr.validation["swing"]["collision_free"]
