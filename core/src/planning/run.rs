@@ -388,10 +388,7 @@ pub fn plan(
         Planner::VpstoNet => {
             let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
             let obstacles = problem.scenario.obstacle_parameters();
-            let (net, source) = network_for(Policy::ViaPoint, &problem.scenario.obstacles, network)?;
-            let network = NetworkSummary::of(&net, &source);
-            let in_training_domain = in_domain(&net, problem);
-            let mut policy = ViaPointPolicy::new(model, net, obstacles.len()).map_err(policy_error)?;
+            let (mut policy, network, in_training_domain) = via_point_net(model, planner, problem, network)?;
             let r = policy.plan(start_qa, goal_qa, &obstacles, settings.vpsto.dt).map_err(policy_error)?;
             PlanOutcome {
                 planner,
@@ -406,10 +403,7 @@ pub fn plan(
         Planner::OcNet => {
             let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
             let obstacles = problem.scenario.obstacle_parameters();
-            let (net, source) = network_for(Policy::Control, &problem.scenario.obstacles, network)?;
-            let network = NetworkSummary::of(&net, &source);
-            let in_training_domain = in_domain(&net, problem);
-            let mut policy = ControlPolicy::new(net, obstacles.len()).map_err(policy_error)?;
+            let (mut policy, network, in_training_domain) = control_net(planner, problem, network)?;
             let x0 = state_at_rest(&hanging_configuration(model, start_qa));
             let horizon = settings.horizon();
             let r = policy.rollout(model, &x0, goal_qa, &obstacles, horizon).map_err(policy_error)?;
@@ -468,10 +462,7 @@ fn vpsto_hybrid(
     let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
     let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
     let obstacles = problem.scenario.obstacle_parameters();
-    let (net, source) = network_for(Policy::ViaPoint, &problem.scenario.obstacles, network)?;
-    let network = NetworkSummary::of(&net, &source);
-    let in_training_domain = in_domain(&net, problem);
-    let mut policy = ViaPointPolicy::new(model, net, obstacles.len()).map_err(policy_error)?;
+    let (mut policy, network, in_training_domain) = via_point_net(model, planner, problem, network)?;
     let (_, via, _) = policy.via_points(start_qa, goal_qa, &obstacles).map_err(policy_error)?;
     let checker = CollisionChecker::new(model, &problem.scenario.scene());
     let h = settings.hybrid;
@@ -537,10 +528,7 @@ fn oc_hybrid(
     let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
     let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
     let obstacles = problem.scenario.obstacle_parameters();
-    let (net, source) = network_for(Policy::Control, &problem.scenario.obstacles, network)?;
-    let network = NetworkSummary::of(&net, &source);
-    let in_training_domain = in_domain(&net, problem);
-    let mut policy = ControlPolicy::new(net, obstacles.len()).map_err(policy_error)?;
+    let (mut policy, network, in_training_domain) = control_net(planner, problem, network)?;
     let x0 = state_at_rest(&hanging_configuration(model, start_qa));
     let rollout =
         policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
@@ -590,6 +578,36 @@ fn oc_hybrid(
         compute_time_s: t0.elapsed().as_secs_f64(),
         stop: r.stop,
     })
+}
+
+/// The via-point policy of `network` for `problem`, its summary for reports and whether
+/// the problem lies in its training region.
+fn via_point_net(
+    model: &Model,
+    planner: Planner,
+    problem: &Problem,
+    network: NetworkChoice,
+) -> Result<(ViaPointPolicy, NetworkSummary, Option<bool>), PlanError> {
+    let (net, source) = network_for(Policy::ViaPoint, &problem.scenario.obstacles, network)?;
+    let (summary, inside) = (NetworkSummary::of(&net, &source), in_domain(&net, problem));
+    let obstacles = problem.scenario.obstacle_parameters().len();
+    let policy = ViaPointPolicy::new(model, net, obstacles)
+        .map_err(|source| PlanError::Policy { planner: planner.label(), source })?;
+    Ok((policy, summary, inside))
+}
+
+/// [`via_point_net`] for the control policy.
+fn control_net(
+    planner: Planner,
+    problem: &Problem,
+    network: NetworkChoice,
+) -> Result<(ControlPolicy, NetworkSummary, Option<bool>), PlanError> {
+    let (net, source) = network_for(Policy::Control, &problem.scenario.obstacles, network)?;
+    let (summary, inside) = (NetworkSummary::of(&net, &source), in_domain(&net, problem));
+    let obstacles = problem.scenario.obstacle_parameters().len();
+    let policy = ControlPolicy::new(net, obstacles)
+        .map_err(|source| PlanError::Policy { planner: planner.label(), source })?;
+    Ok((policy, summary, inside))
 }
 
 /// Is `problem` inside the region `net` was trained on (`None`: not recorded)?

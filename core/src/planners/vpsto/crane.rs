@@ -172,8 +172,7 @@ fn crane_cost(
     data: &mut Data,
 ) -> f64 {
     let limits = &model.limits;
-    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
-    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
+    let (v_max, a_max) = actuated_limits(model);
     let t = ro.duration(cand, &v_max, &a_max);
     let k_pts = ro.n_phases();
     let mut penalty = 0.0;
@@ -190,6 +189,31 @@ fn crane_cost(
         }
     }
     t + penalty / k_pts as f64 * 10.0
+}
+
+/// Velocity and acceleration limits of the actuated joints q1 q2 q3 q4 q7.
+fn actuated_limits(model: &Model) -> (Vec<f64>, Vec<f64>) {
+    let limits = &model.limits;
+    (ACTUATED.iter().map(|&i| limits.velocity[i]).collect(), limits.acceleration.iter().copied().collect())
+}
+
+/// The via-point space of a crane plan from `start` to `goal`: the actuated joints'
+/// velocity and acceleration limits, the settings' knots and evaluation phases.
+fn crane_space(
+    model: &Model,
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    settings: &VpstoSettings,
+) -> ViaPointSpace {
+    let (v_max, a_max) = actuated_limits(model);
+    ViaPointSpace::new(
+        start.as_slice(),
+        goal.as_slice(),
+        &v_max,
+        &a_max,
+        settings.n_knots,
+        settings.eval_points,
+    )
 }
 
 /// Plan a crane motion from actuated start `start` to `goal` among the obstacles of
@@ -218,17 +242,7 @@ pub fn plan_with(
 ) -> VpstoResult {
     let t0 = web_time::Instant::now();
     let hanging = HangingOffset::new(model);
-    let limits = &model.limits;
-    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
-    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
-    let space = ViaPointSpace::new(
-        start.as_slice(),
-        goal.as_slice(),
-        &v_max,
-        &a_max,
-        settings.n_knots,
-        settings.eval_points,
-    );
+    let space = crane_space(model, start, goal, settings);
     let x0 = initial_guess(model, checker, &space, settings, &hanging);
     let mut best: Option<(Attempt, Trajectory, Validation, Option<bool>)> = None;
     let mut iterations = 0;
@@ -297,17 +311,7 @@ pub fn refine_from(
 ) -> VpstoResult {
     let t0 = web_time::Instant::now();
     let hanging = HangingOffset::new(model);
-    let limits = &model.limits;
-    let v_max: Vec<f64> = ACTUATED.iter().map(|&i| limits.velocity[i]).collect();
-    let a_max: Vec<f64> = limits.acceleration.iter().copied().collect();
-    let space = ViaPointSpace::new(
-        start.as_slice(),
-        goal.as_slice(),
-        &v_max,
-        &a_max,
-        settings.n_knots,
-        settings.eval_points,
-    );
+    let space = crane_space(model, start, goal, settings);
     let rows: Vec<Vec<f64>> = via.iter().map(|v| v.iter().copied().collect()).collect();
     let x0 = space.whiten(&rows);
     let trajectory_of = |x: &[f64]| {
@@ -337,8 +341,8 @@ pub fn refine_from(
         let refined = ViaPointSpace::with_phases(
             start.as_slice(),
             goal.as_slice(),
-            &v_max,
-            &a_max,
+            &space.v_max,
+            &space.a_max,
             settings.n_knots,
             &phases,
             settings.eval_points,
