@@ -162,7 +162,7 @@ fn swing_cost(
 }
 
 /// Cost of one crane candidate with its own scratch.
-fn crane_cost(
+pub(super) fn crane_cost(
     model: &Model,
     settings: &VpstoSettings,
     hanging: &HangingOffset,
@@ -199,7 +199,7 @@ fn actuated_limits(model: &Model) -> (Vec<f64>, Vec<f64>) {
 
 /// The via-point space of a crane plan from `start` to `goal`: the actuated joints'
 /// velocity and acceleration limits, the settings' knots and evaluation phases.
-fn crane_space(
+pub(super) fn crane_space(
     model: &Model,
     start: &ActuatedVector,
     goal: &ActuatedVector,
@@ -284,107 +284,6 @@ pub fn plan_with(
         iterations,
         stop,
         compute_time_s,
-        validation,
-        swing_collision_free,
-    }
-}
-
-/// The via-point search started from given via-points (a network's guess): CMA-ES with
-/// mean `via` (the N − 2 free via-points `[q1 q2 q3 q4 q7]`), step size `sigma` (whitened
-/// coordinates) and at most `generations` generations, over the K phases plus those where
-/// the guess collides between them. The guess itself is checked first; the search stops at
-/// the first penalty-free best candidate that passes the dense validation (and, with
-/// `swing_aware`, the swing-aware replay). The result carries the true validation of what
-/// it returns (the guess or the best candidate found): a caller falls back when it fails.
-#[allow(clippy::too_many_arguments)]
-pub fn refine_from(
-    model: &Model,
-    checker: &CollisionChecker,
-    start: &ActuatedVector,
-    goal: &ActuatedVector,
-    via: &[ActuatedVector],
-    settings: &VpstoSettings,
-    sigma: f64,
-    generations: usize,
-    swing_aware: bool,
-    control: &RunControl,
-) -> VpstoResult {
-    let t0 = web_time::Instant::now();
-    let hanging = HangingOffset::new(model);
-    let space = crane_space(model, start, goal, settings);
-    let rows: Vec<Vec<f64>> = via.iter().map(|v| v.iter().copied().collect()).collect();
-    let x0 = space.whiten(&rows);
-    let trajectory_of = |x: &[f64]| {
-        let spline = space.spline(x);
-        let t = spline.exact_min_duration(&space.v_max, &space.a_max);
-        (crane_trajectory(&spline, t, settings.dt, &hanging), t)
-    };
-    // The last candidate that passed, with its trajectory and checks (not checked twice).
-    type Passed = (Vec<f64>, Trajectory, f64, Validation, Option<bool>);
-    let passed: std::cell::RefCell<Option<Passed>> = std::cell::RefCell::new(None);
-    let passes = |x: &[f64]| {
-        let (traj, t) = trajectory_of(x);
-        let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
-        let ok = v.collision_free && sw != Some(false);
-        if ok {
-            *passed.borrow_mut() = Some((x.to_vec(), traj, t, v, sw));
-        }
-        ok
-    };
-    let (x, iterations, stop) = if passes(&x0) {
-        (x0, 0, StopReason::new(StopKind::Converged, "the guess passed the validation"))
-    } else {
-        let mut phases = space.basis.phases.clone();
-        phases.extend(colliding_phases(model, checker, &space.spline(&x0), &hanging, 1000));
-        phases.sort_by(f64::total_cmp);
-        phases.dedup();
-        let refined = ViaPointSpace::with_phases(
-            start.as_slice(),
-            goal.as_slice(),
-            &space.v_max,
-            &space.a_max,
-            settings.n_knots,
-            &phases,
-            settings.eval_points,
-        );
-        let progress = |it: usize| control.report(it as f64 / generations.max(1) as f64);
-        let search_control = RunControl { cancel: control.cancel, progress: None };
-        let extras = SearchExtras { swing_cost: false, accept: Some(&passes) };
-        let (x, _, it, stop) = search(
-            model,
-            checker,
-            &refined,
-            &x0,
-            settings,
-            &hanging,
-            sigma,
-            generations,
-            settings.seed,
-            &search_control,
-            &progress,
-            extras,
-        );
-        (x, it, stop)
-    };
-    let (trajectory, duration, validation, swing_collision_free) = match passed.into_inner() {
-        Some((px, traj, t, v, sw)) if px == x => (traj, t, v, sw),
-        _ => {
-            let (traj, t) = trajectory_of(&x);
-            let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
-            (traj, t, v, sw)
-        }
-    };
-    let mut d = Data::new(model);
-    let ro = space.rollout(&x);
-    let cost = crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut d);
-    VpstoResult {
-        via_points: space.via_points(&x).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
-        trajectory,
-        duration,
-        cost,
-        iterations,
-        stop,
-        compute_time_s: t0.elapsed().as_secs_f64(),
         validation,
         swing_collision_free,
     }
@@ -523,7 +422,7 @@ fn search_and_refine(
 
 /// Phases (of `n` uniform ones, with both neighbours) where the spline's configuration,
 /// grapple hanging, collides.
-fn colliding_phases(
+pub(super) fn colliding_phases(
     model: &Model,
     checker: &CollisionChecker,
     spline: &Spline,
@@ -547,15 +446,15 @@ fn colliding_phases(
 }
 
 /// A test a candidate (whitened via-points) passes or fails.
-type Accept<'a> = dyn Fn(&[f64]) -> bool + 'a;
+pub(super) type Accept<'a> = dyn Fn(&[f64]) -> bool + 'a;
 
 /// What a [`search`] does beyond the crane cost.
 #[derive(Clone, Copy, Default)]
-struct SearchExtras<'a> {
+pub(super) struct SearchExtras<'a> {
     /// Add [`swing_cost`] to every candidate's cost.
-    swing_cost: bool,
+    pub(super) swing_cost: bool,
     /// Stop at the first penalty-free best candidate this accepts.
-    accept: Option<&'a Accept<'a>>,
+    pub(super) accept: Option<&'a Accept<'a>>,
 }
 
 /// [`swing_cost`] of every candidate of `pop` (row per candidate) added to `values`.
@@ -585,7 +484,7 @@ fn add_swing_costs(
 
 /// One CMA-ES search over `space` from `x0`: (best x, its cost, generations, stop reason).
 #[allow(clippy::too_many_arguments)]
-fn search(
+pub(super) fn search(
     model: &Model,
     checker: &CollisionChecker,
     space: &ViaPointSpace,
@@ -720,7 +619,7 @@ fn initial_guess(
     best.1
 }
 
-fn is_penalty_free(
+pub(super) fn is_penalty_free(
     space: &ViaPointSpace,
     x: &[f64],
     model: &Model,

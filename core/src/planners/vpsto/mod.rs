@@ -19,6 +19,7 @@
 //! - `rollout`: [`Rollouts`], a population at the K phases (durations, violations);
 //! - `optimize`: the generic search;
 //! - `crane`: the crane planner ([`VpstoSettings`], [`plan`], [`plan_with`]);
+//! - `refine`: the search from a given guess ([`refine_from`], the hybrid's refinement);
 //! - [`cmaes`]: the optimiser; [`mirror`]: the reference's benchmark problem.
 
 pub mod cmaes;
@@ -26,10 +27,12 @@ mod crane;
 pub mod mirror;
 mod optimize;
 mod products;
+mod refine;
 mod rollout;
 mod space;
 
-pub use crane::{VpstoResult, VpstoSettings, plan, plan_with, refine_from};
+pub use crane::{VpstoResult, VpstoSettings, plan, plan_with};
 pub use optimize::{OptimizeResult, optimize, per_candidate};
+pub use refine::refine_from;
 pub use rollout::{Rollouts, SegmentSamples};
 pub use space::ViaPointSpace;
