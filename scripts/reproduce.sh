@@ -2,7 +2,13 @@
 # One command per scenario for every table and figure kind of the thesis' §4.2
 # (docs/REPRODUCTION.md): data generation → training of the chosen nets → eval reports →
 # net-size sweeps (Tables 4.4–4.8) → optimiser and data-amount studies (Figs. 4.4, 4.9,
-# scenario none) → robustness study (§4.2.2, scenario wall).
+# scenario none) → robustness study (§4.2.2, scenario wall) → the chosen nets trained with
+# three seeds → the hybrid planners against their cold experts.
+#
+# Three disjoint problem sets per scenario and expert: training (seed 1), tuning (seed
+# 1001: every choice — clearance, epochs, the architecture to ship — is made on its
+# reports and sweeps) and test (seed 3001: only reported, in the `eval`, `seeds` and
+# `hybrid` steps; nothing is chosen on it).
 #
 #   scripts/reproduce.sh none|wall|trees [--size shipped|thesis|quick] [--out DIR] [--only STEPS]
 #
@@ -11,7 +17,7 @@
 #          thesis   the thesis' sizes (18 000 none, 58 000 wall, 140 layouts × 1 000 trees)
 #          quick    a smoke test: tens of trajectories, 2 epochs, one sweep cell (minutes)
 #   --out DIR       reports, sweeps and nets (default repro/<scenario>-<size>)
-#   --only STEPS    comma-separated subset of: data,train,eval,sweep,studies,robust
+#   --only STEPS    comma-separated subset of: data,train,eval,sweep,studies,robust,seeds,hybrid
 #
 # Every step is resumable: `generate` continues a data set shard by shard, `sweep` skips
 # finished cells, and a trained net or a finished report is not redone. Re-running the
@@ -30,7 +36,7 @@ case "$scenario" in none | wall | trees) shift ;; *)
 esac
 size=shipped
 out=
-only=data,train,eval,sweep,studies,robust
+only=data,train,eval,sweep,studies,robust,seeds,hybrid
 while [ $# -gt 0 ]; do
     case "$1" in
     --size) size=$2; shift 2 ;;
@@ -69,17 +75,21 @@ if [ "$size" = quick ]; then per_layout_train=20 per_layout_test=10; fi
 suffix=""
 [ "$size" = shipped ] || suffix="-$size"
 
-# Training sets carry the size in their name (shipped: none); test sets only their count.
-# The experts' clearance in the training data (docs/DECISIONS.md): VP-STO 15 cm, iLQR to
-# the truck 25 cm (none) / 15 cm (wall). Test sets keep the default expert settings.
+# Training sets carry the size in their name (shipped: none); tuning and test sets only
+# their count. The experts' clearance in the training data (docs/DECISIONS.md): VP-STO
+# 15 cm, iLQR to the truck 25 cm (none) / 15 cm (wall). Tuning and test sets keep the
+# default expert settings.
 vp_train=$data/$scenario-vpsto-c15$suffix
+vp_tune=$data/$scenario-vpsto-tune$n_test
 vp_test=$data/$scenario-vpsto-test$n_test
 oc_cm=$([ "$scenario" = none ] && echo 25 || echo 15)
 oc_clear=0.$oc_cm
 oc_train=$data/$scenario-ilqr-c$oc_cm$suffix
+oc_tune=$data/$scenario-ilqr-tune$n_test
 oc_test=$data/$scenario-ilqr-test$n_test
 if [ "$scenario" = trees ]; then
     vp_train=$data/trees-vpsto-train$suffix
+    vp_tune=$data/trees-vpsto-tune$n_test
     vp_test=$data/trees-vpsto-test$n_test
 fi
 mkdir -p "$out/models"
@@ -87,12 +97,15 @@ mkdir -p "$out/models"
 if want data; then
     if [ "$scenario" = trees ]; then
         run generate --scenario trees --expert vpsto --count "$n_trees" --per-layout "$per_layout_train" --seed 1 --out "$vp_train"
-        run generate --scenario trees --expert vpsto --count "$n_test" --per-layout "$per_layout_test" --seed 1001 --out "$vp_test"
+        run generate --scenario trees --expert vpsto --count "$n_test" --per-layout "$per_layout_test" --seed 1001 --out "$vp_tune"
+        run generate --scenario trees --expert vpsto --count "$n_test" --per-layout "$per_layout_test" --seed 3001 --out "$vp_test"
     else
         run generate --scenario "$scenario" --expert vpsto --count "$n_vp" --seed 1 --clearance 0.15 --out "$vp_train"
-        run generate --scenario "$scenario" --expert vpsto --count "$n_test" --seed 1001 --out "$vp_test"
+        run generate --scenario "$scenario" --expert vpsto --count "$n_test" --seed 1001 --out "$vp_tune"
+        run generate --scenario "$scenario" --expert vpsto --count "$n_test" --seed 3001 --out "$vp_test"
         run generate --scenario "$scenario" --expert ilqr --count "$n_oc" --seed 1 --clearance "$oc_clear" --out "$oc_train"
-        run generate --scenario "$scenario" --expert ilqr --count "$n_test" --seed 1001 --out "$oc_test"
+        run generate --scenario "$scenario" --expert ilqr --count "$n_test" --seed 1001 --out "$oc_tune"
+        run generate --scenario "$scenario" --expert ilqr --count "$n_test" --seed 3001 --out "$oc_test"
     fi
 fi
 
@@ -116,9 +129,12 @@ if want train; then
     fi
 fi
 
+# The chosen nets on the tuning set (what the choices saw) and on the test set (reported).
 if want eval; then
+    [ -f "$out/$scenario-vp-tune/report.md" ] || run eval --model "$vp_model" --test "$vp_tune" --report "$out/$scenario-vp-tune"
     [ -f "$out/$scenario-vp/report.md" ] || run eval --model "$vp_model" --test "$vp_test" --report "$out/$scenario-vp"
     if [ "$scenario" != trees ]; then
+        [ -f "$out/$scenario-oc-tune/report.md" ] || run eval --model "$oc_model" --test "$oc_tune" --report "$out/$scenario-oc-tune"
         [ -f "$out/$scenario-oc/report.md" ] || run eval --model "$oc_model" --test "$oc_test" --report "$out/$scenario-oc"
     fi
 fi
@@ -135,10 +151,10 @@ if want sweep; then
         esac
     fi
     table_vp=$(case "$scenario" in none) echo t44 ;; wall) echo t46 ;; trees) echo t48 ;; esac)
-    run sweep "${split[@]}" --data "$vp_train" --test "$vp_test" "${vp_grid[@]}" "${epochs[@]}" --out "$out/$table_vp"
+    run sweep "${split[@]}" --data "$vp_train" --test "$vp_tune" "${vp_grid[@]}" "${epochs[@]}" --out "$out/$table_vp"
     if [ "$scenario" != trees ]; then
         table_oc=$([ "$scenario" = none ] && echo t45 || echo t47)
-        run sweep "${split[@]}" --data "$oc_train" --test "$oc_test" "${oc_grid[@]}" "${epochs[@]}" --out "$out/$table_oc"
+        run sweep "${split[@]}" --data "$oc_train" --test "$oc_tune" "${oc_grid[@]}" "${epochs[@]}" --out "$out/$table_oc"
     fi
 fi
 
@@ -146,7 +162,7 @@ fi
 if want studies && [ "$scenario" = none ]; then
     run sweep "${split[@]}" --data "$vp_train" --layers 1 --widths 128 --optimizers adam,sgd "${epochs[@]}" --out "$out/opt"
     fractions=$(python3 -c "n=$n_vp; print(','.join(str(max(1, n * k // 8)) for k in (1, 2, 4, 8)))")
-    run sweep "${split[@]}" --data "$vp_train" --test "$vp_test" --layers 1 --widths 128 --train-trajectories "$fractions" "${epochs[@]}" --out "$out/data"
+    run sweep "${split[@]}" --data "$vp_train" --test "$vp_tune" --layers 1 --widths 128 --train-trajectories "$fractions" "${epochs[@]}" --out "$out/data"
 fi
 
 # Robustness (§4.2.2): grapple mass × 2.5, centre of gravity moved 16 cm; the wall control
@@ -158,5 +174,48 @@ if want robust && [ "$scenario" = wall ]; then
         --until-goal 90 --expert-step-cap 90 "${limit[@]}"
     [ -f "$out/robust-wall-oc/report.md" ] || run --crane docs/reproduction/robust-crane/crane.toml eval --model "$oc_model" \
         --test "$oc_test" --report "$out/robust-wall-oc" --until-goal 90 --expert-step-cap 90 "${limit[@]}"
+fi
+# The chosen cells trained with seeds 1, 2 and 3 (seed 1 is the shipped net's recipe),
+# each evaluated on the tuning and the test set; `seeds.md` has the rates with their
+# Wilson 95 % intervals and mean ± sd over the seeds beside the shipped net's.
+if want seeds; then
+    cells=("vp:$vp_train:$vp_tune:$vp_test:via-point:${vp_arch[0]}:${vp_arch[1]}:${vp_epochs[*]:-}")
+    [ "$scenario" = trees ] || cells+=("oc:$oc_train:$oc_tune:$oc_test:control:3:128:${oc_epochs[*]:-}")
+    for cell in "${cells[@]}"; do
+        IFS=: read -r tag train tune test policy layers width ep <<<"$cell"
+        if [ "$scenario" = trees ] && [ "$size" = shipped ]; then
+            # The shipped trees net was trained on the first 9 of the 12 shards.
+            sub=$out/seeds/trees-train-shards0-8
+            mkdir -p "$sub"
+            for i in 0 1 2 3 4 5 6 7 8; do
+                f=$(printf 'shard-%05d.safetensors' "$i")
+                ln -sfn "$(realpath "$train/$f")" "$sub/$f"
+            done
+            train=$sub
+        fi
+        for seed in 1 2 3; do
+            m=$out/seeds/$tag-seed$seed.safetensors
+            # shellcheck disable=SC2086
+            [ -f "$m" ] || run train "${split[@]}" --data "$train" --policy "$policy" --layers "$layers" --width "$width" $ep --seed "$seed" --out "$m"
+            [ -f "$out/seeds/$tag-seed$seed-tune/summary.json" ] || run eval --model "$m" --test "$tune" --report "$out/seeds/$tag-seed$seed-tune"
+            [ -f "$out/seeds/$tag-seed$seed-test/summary.json" ] || run eval --model "$m" --test "$test" --report "$out/seeds/$tag-seed$seed-test"
+        done
+        shipped=assets/models/$policy-$scenario.safetensors
+        for set in tune test; do
+            d=$out/seeds/$tag-shipped-$set
+            src=$([ "$set" = tune ] && echo "$tune" || echo "$test")
+            [ -f "$d/summary.json" ] || run eval --model "$shipped" --test "$src" --report "$d"
+        done
+    done
+    python3 scripts/seeds-table.py "$out/seeds" >"$out/seeds/seeds.md"
+    echo "reproduce.sh: wrote $out/seeds/seeds.md"
+fi
+
+# The hybrid planners against their cold experts on the test set (same problems, same run).
+if want hybrid; then
+    [ -f "$out/$scenario-vpsto-hybrid/summary.json" ] || run eval --planner vpsto-hybrid --test "$vp_test" --report "$out/$scenario-vpsto-hybrid"
+    if [ "$scenario" != trees ]; then
+        [ -f "$out/$scenario-oc-hybrid/summary.json" ] || run eval --planner oc-hybrid --test "$oc_test" --report "$out/$scenario-oc-hybrid"
+    fi
 fi
 echo "reproduce.sh: $scenario ($size) done; reports under $out"

@@ -1,7 +1,8 @@
 //! `scripts/reproduce.sh` end to end at `--size quick` for scenario none: every step runs
 //! with the binary under test (data → chosen nets → eval reports → Tables 4.4/4.5 sweeps
-//! → optimiser and data-amount studies), writes what REPRODUCTION.md says it writes, and a
-//! second run resumes instead of redoing. Bad arguments fail with exit status 2.
+//! → optimiser and data-amount studies → three training seeds → hybrids), writes what
+//! REPRODUCTION.md says it writes, and a second run resumes instead of redoing. Bad
+//! arguments fail with exit status 2.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -41,6 +42,13 @@ fn quick_none_runs_every_step_and_resumes() {
         "models/control-none.safetensors",
         "none-vp/report.md",
         "none-oc/report.md",
+        "none-vp-tune/report.md",
+        "none-oc-tune/report.md",
+        "seeds/vp-seed3-test/summary.json",
+        "seeds/oc-shipped-tune/summary.json",
+        "seeds/seeds.md",
+        "none-vpsto-hybrid/summary.json",
+        "none-oc-hybrid/summary.json",
         "t44/sweep.md",
         "t45/sweep.md",
         "opt/sweep.md",
@@ -48,19 +56,34 @@ fn quick_none_runs_every_step_and_resumes() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing; log:\n{log}");
     }
-    // The reports are over the quick test sets the script generated (20 problems each,
-    // seed 1001), every problem the expert solved.
-    for (report, set) in [("none-vp", "none-vpsto-test20"), ("none-oc", "none-ilqr-test20")] {
+    // The reports are over the quick tuning (seed 1001) and test (seed 3001) sets the
+    // script generated (20 problems each), every problem the expert solved.
+    for (report, set, seed) in [
+        ("none-vp", "none-vpsto-test20", 3001),
+        ("none-oc", "none-ilqr-test20", 3001),
+        ("none-vp-tune", "none-vpsto-tune20", 1001),
+        ("none-oc-tune", "none-ilqr-tune20", 1001),
+    ] {
         let s: Value =
             serde_json::from_slice(&std::fs::read(out.join(report).join("summary.json")).unwrap()).unwrap();
         let m: Value =
             serde_json::from_slice(&std::fs::read(data.join(set).join("manifest.json")).unwrap()).unwrap();
         assert_eq!(m["spec"]["count"], 20, "{set}");
-        assert_eq!(m["spec"]["seed"], 1001, "{set}");
+        assert_eq!(m["spec"]["seed"], seed, "{set}");
         assert_eq!(
             s["summary"]["trajectories"], m["succeeded"],
             "{report} evaluates every solved problem of {set}"
         );
+    }
+    // The seeds table has both nets on both sets.
+    let table = std::fs::read_to_string(out.join("seeds/seeds.md")).unwrap();
+    for row in [
+        "| via-point net | tuning",
+        "| via-point net | test",
+        "| control net | tuning",
+        "| control net | test",
+    ] {
+        assert!(table.contains(row), "seeds.md lacks {row:?}:\n{table}");
     }
     // The training sets carry the experts' clearances.
     let spec = |d: &str| -> Value {

@@ -1,6 +1,6 @@
-//! Data generation: run the expert on every problem of a shard (problems in parallel on
-//! the rayon pool), keep the successful runs as training rows, and write each shard
-//! atomically; complete shards are skipped on a restart, so a killed job resumes where
+//! Data generation: run the expert on every problem of this worker's missing shards (one
+//! queue in problem order for all threads of the rayon pool), keep the successful runs as
+//! training rows, and write each shard atomically as its last problem finishes; complete shards are skipped on a restart, so a killed job resumes where
 //! it stopped and never trusts a half-written file.
 //!
 //! Work split: shard `i` belongs to worker `i mod N` of `--shard I/N`, so many machines
@@ -131,36 +131,85 @@ pub fn run_problem(model: &Model, spec: &DatasetSpec, k: usize) -> Record {
     }
 }
 
-/// Generate shard `i` (problems in parallel where the `parallel` feature is on), with
-/// the reason of each failed problem. `progress` is called once per finished problem.
-pub fn generate_shard(
+/// One shard's problems while they run: the records in problem order and how many are
+/// still out.
+struct OpenShard {
+    index: usize,
+    records: Vec<Option<Record>>,
+    left: usize,
+}
+
+/// Run the problems of `shards` from one queue on all workers (the rayon pool's threads,
+/// one when the `parallel` feature is off), in problem order, and hand each shard to
+/// `complete` (with the reasons of its failed problems) on the worker that finished its last
+/// problem. No worker idles at the end of a shard: it takes the next shard's problems while
+/// the last ones of the previous shard run, so only the run's last problems leave cores
+/// idle. At most one shard per worker is in flight, so a killed run loses at most that.
+/// The first error of `complete` stops the workers and is returned.
+fn run_shards(
     model: &Model,
     spec: &DatasetSpec,
-    i: usize,
+    shards: &[usize],
     progress: &(dyn Fn() + Sync),
-) -> (ShardData, Vec<String>) {
-    let problems: Vec<usize> = spec.shard_problems(i).collect();
-    let run = |&k: &usize| {
-        let r = run_problem(model, spec, k);
-        progress();
-        r
+    complete: &(dyn Fn(usize, ShardData, Vec<String>) -> Result<(), DatasetError> + Sync),
+) -> Result<(), DatasetError> {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let open: Vec<Mutex<OpenShard>> = shards
+        .iter()
+        .map(|&i| {
+            let n = spec.shard_problems(i).len();
+            Mutex::new(OpenShard { index: i, records: (0..n).map(|_| None).collect(), left: n })
+        })
+        .collect();
+    // (slot in `open`, position in the shard, problem k), in problem order.
+    let jobs: Vec<(usize, usize, usize)> = shards
+        .iter()
+        .enumerate()
+        .flat_map(|(slot, &i)| spec.shard_problems(i).enumerate().map(move |(pos, k)| (slot, pos, k)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let error: Mutex<Option<DatasetError>> = Mutex::new(None);
+    let worker = || {
+        while !failed.load(Ordering::Relaxed) {
+            let Some(&(slot, pos, k)) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+            let record = run_problem(model, spec, k);
+            progress();
+            let finished = {
+                let mut s = open[slot].lock().unwrap();
+                s.records[pos] = Some(record);
+                s.left -= 1;
+                (s.left == 0).then(|| (s.index, std::mem::take(&mut s.records)))
+            };
+            let Some((index, records)) = finished else { continue };
+            let mut data = ShardData::new(spec.expert.policy(), spec.scenario);
+            let mut reasons = Vec::new();
+            for (k, r) in spec.shard_problems(index).zip(records) {
+                let r = r.expect("every problem of a finished shard has its record");
+                data.push(k, &r);
+                if let Record::Failed { reason } = &r {
+                    reasons.push(format!("{k}: {reason}"));
+                }
+            }
+            if let Err(e) = complete(index, data, reasons) {
+                failed.store(true, Ordering::Relaxed);
+                error.lock().unwrap().get_or_insert(e);
+            }
+        }
     };
     #[cfg(feature = "parallel")]
-    let records: Vec<Record> = {
-        use rayon::prelude::*;
-        problems.par_iter().map(run).collect()
-    };
-    #[cfg(not(feature = "parallel"))]
-    let records: Vec<Record> = problems.iter().map(run).collect();
-    let mut data = ShardData::new(spec.expert.policy(), spec.scenario);
-    let mut reasons = Vec::new();
-    for (k, r) in problems.iter().zip(&records) {
-        data.push(*k, r);
-        if let Record::Failed { reason } = r {
-            reasons.push(format!("{k}: {reason}"));
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads() {
+            s.spawn(|_| worker());
         }
+    });
+    #[cfg(not(feature = "parallel"))]
+    worker();
+    match error.into_inner().unwrap() {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    (data, reasons)
 }
 
 /// What a [`generate`] run did.
@@ -222,8 +271,8 @@ pub fn generate(
     progress(Progress::Start { todo: todo_problems, already_done: done_problems });
     let describe = describe(spec);
     let tick = || progress(Progress::Problem);
-    for i in todo {
-        let (data, reasons) = generate_shard(model, spec, i, &tick);
+    let report = std::sync::Mutex::new(report);
+    let write = |i: usize, data: ShardData, reasons: Vec<String>| {
         let failed: Vec<String> = data.failed.iter().map(|k| k.to_string()).collect();
         ds.write_shard(
             spec,
@@ -235,12 +284,17 @@ pub fn generate(
                 ("failure_reasons", reasons.join("\n")),
             ],
         )?;
-        report.generated += 1;
-        report.succeeded += data.problem.len();
-        report.failed += data.failed.len();
-        report.rows += data.rows();
+        let mut r = report.lock().unwrap();
+        r.generated += 1;
+        r.succeeded += data.problem.len();
+        r.failed += data.failed.len();
+        r.rows += data.rows();
+        drop(r);
         progress(Progress::Shard { index: i });
-    }
+        Ok(())
+    };
+    run_shards(model, spec, &todo, &tick, &write)?;
+    let mut report = report.into_inner().unwrap();
     write_settled_manifest(&ds)?;
     report.seconds = t0.elapsed().as_secs_f64();
     Ok(report)

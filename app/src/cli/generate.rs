@@ -7,8 +7,10 @@ use anyhow::{Context, Result, bail};
 use craneplan::generate::{Progress, ShardAssignment, generate};
 use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 #[derive(Debug, clap::Args)]
 pub struct GenerateArgs {
@@ -71,7 +73,9 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
     }
     // Drawn on stderr when it is a terminal (indicatif hides it otherwise), never with --json.
+    // Without a terminal (a batch job's log) one line per written shard says the same.
     let bar = if ctx.json { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    let log_lines = !ctx.json && !std::io::stderr().is_terminal();
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} trajectories  {per_sec}  ETA {eta}  {msg}")
             .expect("valid template"),
@@ -84,7 +88,12 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
             }
         }
         Progress::Problem => bar.inc(1),
-        Progress::Shard { index } => bar.set_message(format!("shard {index} written")),
+        Progress::Shard { index } => {
+            bar.set_message(format!("shard {index} written"));
+            if log_lines {
+                eprintln!("{}", shard_line(index, bar.position(), bar.length().unwrap_or(0), bar.elapsed()));
+            }
+        }
     };
     let report = generate(&ctx.model, &args.out, &spec, assignment, &on_progress)
         .with_context(|| format!("generating into {}", args.out.display()))?;
@@ -106,4 +115,25 @@ pub fn generate_cmd(ctx: &Globals, args: &GenerateArgs) -> Result<ExitCode> {
         report.seconds
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The log line of a written shard: problems done of this run's total, rate, ETA.
+fn shard_line(index: usize, done: u64, total: u64, elapsed: Duration) -> String {
+    let secs = elapsed.as_secs_f64();
+    let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
+    let eta =
+        if rate > 0.0 { format!("{:.0} s", total.saturating_sub(done) as f64 / rate) } else { "-".into() };
+    format!("shard {index} written: {done}/{total} problems, {rate:.1} problems/s, ETA {eta}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_line_rate_and_eta() {
+        let l = shard_line(3, 100, 400, Duration::from_secs(20));
+        assert_eq!(l, "shard 3 written: 100/400 problems, 5.0 problems/s, ETA 60 s");
+        assert!(shard_line(0, 0, 10, Duration::ZERO).ends_with("ETA -"));
+    }
 }
