@@ -24,9 +24,11 @@
 //!
 //! Frames and units: world frame of [`crate::scene`], metres; q in natural order q1..q7.
 
+mod bound;
 mod convex;
 mod overlap;
 
+pub use bound::{ClearanceMemo, MARGIN as CERTIFICATE_MARGIN};
 pub use overlap::{DEFAULT_OVERLAP_DEPTH, OverlapVolume};
 
 use crate::kinematics::{forward_kinematics, frame_placement, point_jacobian};
@@ -82,6 +84,13 @@ struct BodyState {
     seg_to: Vector3<f64>,
     /// `∂(segment end)/∂q4` in the world (zero for rigid bodies).
     growth: Vector3<f64>,
+    /// What `iso` is made of, kept so that it can be made only when a pair query needs it
+    /// ([`CollisionChecker::update_bounds`]): the frame's rotation and, for a cylinder, its
+    /// local unit axis (`iso` = centre, `quaternion(frame_rot) · y_to(axis_local)`).
+    frame_rot: Matrix3<f64>,
+    axis_local: Option<Vector3<f64>>,
+    /// `iso` belongs to the last update.
+    iso_ready: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -123,6 +132,8 @@ pub struct CollisionChecker {
     pairs: Vec<(usize, usize)>,
     states: Vec<BodyState>,
     scratch: Scratch,
+    /// Per crane body, the bound of its motion between two configurations ([`bound`]).
+    motion: Vec<Option<bound::BodyMotion>>,
 }
 
 impl CollisionChecker {
@@ -177,10 +188,15 @@ impl CollisionChecker {
                 seg_from: zero,
                 seg_to: zero,
                 growth: zero,
+                frame_rot: Matrix3::identity(),
+                axis_local: None,
+                iso_ready: true,
             };
             bodies.len()
         ];
+        let motion = bodies.iter().map(|b| bound::BodyMotion::new(model, b)).collect();
         CollisionChecker {
+            motion,
             bodies,
             obstacles: scene.obstacles.clone(),
             obstacle_geom,
@@ -214,23 +230,36 @@ impl CollisionChecker {
 
     /// Forward kinematics of `q` into `data` and the world placement of every crane body.
     pub fn update(&mut self, model: &Model, data: &mut Data, q: &JointVector) {
+        self.update_bounds(model, data, q);
+        for b in 0..self.states.len() {
+            self.ensure_iso(b);
+        }
+    }
+
+    /// [`Self::update`] without the bodies' isometries (their quaternions cost about as
+    /// much as the kinematics): bounding boxes, axis segments and shapes only; a query that
+    /// needs a body's isometry makes it first ([`Self::ensure_iso`]), with the same bits as
+    /// [`Self::update`].
+    fn update_bounds(&mut self, model: &Model, data: &mut Data, q: &JointVector) {
         forward_kinematics(model, data, q);
         for (body, state) in self.bodies.iter().zip(self.states.iter_mut()) {
             let frame = frame_placement(model, data, body.frame);
-            let frame_rot = quaternion(&frame.rot);
-            *state = match body.local {
+            match body.local {
                 LocalShape::Box { center, half_extents } => {
                     let c = frame.transform_point(&center);
                     let e = frame.rot.abs() * half_extents;
-                    BodyState {
-                        iso: Isometry3::from_parts(Translation3::from(c), frame_rot),
+                    *state = BodyState {
+                        iso: Isometry3::from_parts(Translation3::from(c), UnitQuaternion::identity()),
                         shape: Convex::Cuboid(Cuboid::new(half_extents)),
                         aabb_min: c - e,
                         aabb_max: c + e,
                         seg_from: c,
                         seg_to: c,
                         growth: Vector3::zeros(),
-                    }
+                        frame_rot: frame.rot,
+                        axis_local: None,
+                        iso_ready: false,
+                    };
                 }
                 LocalShape::Cylinder { from, to, to_per_q4, radius } => {
                     let end = to + to_per_q4 * q[Q4];
@@ -240,39 +269,70 @@ impl CollisionChecker {
                     let b = frame.transform_point(&end);
                     let axis = (b - a) / len;
                     let e = Vector3::from_fn(|i, _| radius * (1.0 - axis[i] * axis[i]).max(0.0).sqrt());
-                    BodyState {
-                        iso: Isometry3::from_parts(
-                            Translation3::from((a + b) * 0.5),
-                            frame_rot * y_to(&(d_local / len)),
-                        ),
+                    *state = BodyState {
+                        iso: Isometry3::from_parts(Translation3::from((a + b) * 0.5), UnitQuaternion::identity()),
                         shape: Convex::Cylinder(Cylinder::new(0.5 * len, radius)),
                         aabb_min: a.inf(&b) - e,
                         aabb_max: a.sup(&b) + e,
                         seg_from: a,
                         seg_to: b,
                         growth: frame.rot * to_per_q4,
-                    }
+                        frame_rot: frame.rot,
+                        axis_local: Some(d_local / len),
+                        iso_ready: false,
+                    };
                 }
-            };
+            }
         }
+    }
+
+    /// Complete body `b`'s isometry after [`Self::update_bounds`].
+    #[inline]
+    fn ensure_iso(&mut self, b: usize) {
+        if !self.states[b].iso_ready {
+            self.states[b].iso = self.iso_of(b);
+            self.states[b].iso_ready = true;
+        }
+    }
+
+    /// Body `b`'s isometry for the placements of the last update, made if need be.
+    fn iso_of(&self, b: usize) -> Isometry3<f64> {
+        let s = &self.states[b];
+        if s.iso_ready {
+            return s.iso;
+        }
+        let frame_rot = quaternion(&s.frame_rot);
+        let rotation = match &s.axis_local {
+            None => frame_rot,
+            Some(axis) => frame_rot * y_to(axis),
+        };
+        Isometry3::from_parts(s.iso.translation, rotation)
     }
 
     /// Is configuration `q` free of collisions between the crane bodies and the scene?
     /// Touching counts as a collision. Runs forward kinematics into `data`.
     pub fn collision_free(&mut self, model: &Model, data: &mut Data, q: &JointVector) -> bool {
-        self.update(model, data, q);
-        self.collision_free_at_update()
+        self.update_bounds(model, data, q);
+        self.collision_free_lazy()
     }
 
     /// [`Self::collision_free`] for the placements of the last [`Self::update`].
     pub fn collision_free_at_update(&mut self) -> bool {
-        for &(b, o) in &self.pairs {
+        self.collision_free_lazy()
+    }
+
+    /// [`Self::collision_free_at_update`], making the isometries a pair test needs.
+    fn collision_free_lazy(&mut self) -> bool {
+        for i in 0..self.pairs.len() {
+            let (b, o) = self.pairs[i];
             let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
             // World AABBs: tight for the axis-aligned truck boxes and the ground, so most
             // pairs end here.
             if !aabb_overlap(&state.aabb_min, &state.aabb_max, &obs.aabb_min, &obs.aabb_max) {
                 continue;
             }
+            self.ensure_iso(b);
+            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
             if convex::intersects(&state.iso, &state.shape, &obs.iso, &obs.shape, &mut self.scratch.simplex) {
                 return false;
             }
@@ -292,7 +352,7 @@ impl CollisionChecker {
         q: &JointVector,
         threshold: f64,
     ) -> Option<f64> {
-        self.update(model, data, q);
+        self.update_bounds(model, data, q);
         let mut min: Option<f64> = None;
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
@@ -345,6 +405,7 @@ impl CollisionChecker {
 
     /// Signed distance of one pair for the placements of the last [`Self::update`].
     pub fn pair_at_update(&mut self, body: usize, obstacle: usize) -> PairDistance {
+        self.ensure_iso(body);
         let (s, g) = (&self.states[body], &self.obstacle_geom[obstacle]);
         match convex::contact(&s.iso, &s.shape, &g.iso, &g.shape, &mut self.scratch) {
             Some(c) => PairDistance {
@@ -440,7 +501,7 @@ impl CollisionChecker {
         if !aabb_overlap(&s.aabb_min, &s.aabb_max, &g.aabb_min, &g.aabb_max) {
             return OverlapVolume::ZERO;
         }
-        overlap::overlap_volume(&s.iso, &s.shape, &g.iso, &g.shape, max_depth)
+        overlap::overlap_volume(&self.iso_of(body), &s.shape, &g.iso, &g.shape, max_depth)
     }
 
     /// Overlap volumes of all pairs that overlap at `q` (zero-volume pairs left out):
@@ -466,8 +527,7 @@ impl CollisionChecker {
     /// World shape and pose of crane body `body` after the last [`Self::update`] (for a
     /// renderer; cylinders with their axis along local y, like obstacles).
     pub fn body_world_shape(&self, body: usize) -> (ObstacleShape, Isometry3<f64>) {
-        let s = &self.states[body];
-        (s.shape.to_shape(), s.iso)
+        (self.states[body].shape.to_shape(), self.iso_of(body))
     }
 
     /// World AABB `(min, max)` of crane body `body` after the last [`Self::update`].

@@ -6,7 +6,7 @@
 use super::cmaes::{Cmaes, CmaesOptions};
 use super::optimize::eval_population;
 use super::{Rollouts, ViaPointSpace};
-use crate::collision::CollisionChecker;
+use crate::collision::{ClearanceMemo, CollisionChecker};
 use crate::dynamics::grapple_energy;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
 use crate::planners::swing::SwingReplay;
@@ -171,8 +171,26 @@ pub(super) fn crane_cost(
     checker: &mut CollisionChecker,
     data: &mut Data,
 ) -> f64 {
+    crane_cost_memo(model, settings, hanging, ro, cand, checker, data, &mut ClearanceMemo::new())
+}
+
+/// [`crane_cost`] with a clearance memo: the clearance queries of phases that the memo's
+/// reference configuration certifies to be clear are skipped (the same cost, bit for bit:
+/// [`CollisionChecker::clearance_below_memo`]).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn crane_cost_memo(
+    model: &Model,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    ro: &Rollouts,
+    cand: usize,
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+    memo: &mut ClearanceMemo,
+) -> f64 {
     let limits = &model.limits;
-    let (v_max, a_max) = actuated_limits(model);
+    let v_max: [f64; NA] = std::array::from_fn(|j| limits.velocity[ACTUATED[j]]);
+    let a_max: [f64; NA] = std::array::from_fn(|j| limits.acceleration[j]);
     let t = ro.duration(cand, &v_max, &a_max);
     let k_pts = ro.n_phases();
     let mut penalty = 0.0;
@@ -184,7 +202,7 @@ pub(super) fn crane_cost(
             let over = (lo[i] - q[i]).max(q[i] - hi[i]).max(0.0) / (hi[i] - lo[i]);
             penalty += settings.limit_penalty * over;
         }
-        if let Some(d) = checker.clearance_below(model, data, &q, settings.clearance) {
+        if let Some(d) = checker.clearance_below_memo(memo, model, data, &q, settings.clearance) {
             penalty += settings.collision_penalty + settings.depth_penalty * (settings.clearance - d);
         }
     }
@@ -510,11 +528,15 @@ pub(super) fn search(
     };
     // Scratch (checker + Data) pooled across the rayon workers: each task takes one (or
     // clones the template once) and returns it.
-    let scratch = std::sync::Mutex::new(Vec::<(CollisionChecker, Data)>::new());
+    let scratch = std::sync::Mutex::new(Vec::<(CollisionChecker, Data, ClearanceMemo)>::new());
     let cost = |ro: &Rollouts, out: &mut [f64]| {
-        let mut s = scratch.lock().unwrap().pop().unwrap_or_else(|| (checker.clone(), Data::new(model)));
+        let mut s = scratch
+            .lock()
+            .unwrap()
+            .pop()
+            .unwrap_or_else(|| (checker.clone(), Data::new(model), ClearanceMemo::new()));
         for (cand, v) in out.iter_mut().enumerate() {
-            *v = crane_cost(model, settings, hanging, ro, cand, &mut s.0, &mut s.1);
+            *v = crane_cost_memo(model, settings, hanging, ro, cand, &mut s.0, &mut s.1, &mut s.2);
         }
         scratch.lock().unwrap().push(s);
     };
