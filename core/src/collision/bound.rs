@@ -22,7 +22,8 @@
 //! plus [`MARGIN`], and the exact query returns `None` / `true` there.
 
 use super::{CollisionChecker, CraneBody, LocalShape};
-use crate::model::{JointKind, JointVector, Model, NQ};
+use crate::kinematics::{joint_value, local_placement};
+use crate::model::{Data, JointKind, JointVector, Model, NQ};
 
 /// Slack the certificate keeps beyond the threshold, m: the bounding boxes' and parry's
 /// rounding (distances of a few metres to ~1e-12 m) stay far below it.
@@ -107,16 +108,14 @@ impl BodyMotion {
     }
 }
 
-/// A reference configuration and a lower bound of each crane body's distance to the scene
-/// there, for [`CollisionChecker::clearance_below_memo`] /
-/// [`CollisionChecker::collision_free_memo`]; counts of the queries it answered
+/// Per crane body, a reference configuration and a lower bound of the body's distance to
+/// the scene there, for [`CollisionChecker::clearance_below_memo`] /
+/// [`CollisionChecker::collision_free_memo`]; counts of the body queries it answered
 /// (`certified`) and of those it ran exactly (`exact`).
 #[derive(Clone, Debug, Default)]
 pub struct ClearanceMemo {
-    q: JointVector,
-    /// Per crane body: lower bound of its distance to every obstacle at `q`, m; empty
-    /// while there is no reference.
-    lower: Vec<f64>,
+    /// Per crane body: (reference, lower bound of its distance to every obstacle there, m).
+    refs: Vec<Option<(JointVector, f64)>>,
     pub certified: usize,
     pub exact: usize,
 }
@@ -126,97 +125,284 @@ impl ClearanceMemo {
         Self::default()
     }
 
-    /// Forget the reference (the counts stay).
+    /// Forget the references (the counts stay).
     pub fn clear(&mut self) {
-        self.lower.clear();
+        self.refs.clear();
     }
 
-    /// Does the reference show every body at `q` farther than `threshold + MARGIN` from the
-    /// scene?
+    /// Does body `b`'s reference show it farther than `threshold + MARGIN` from the scene at
+    /// `q`?
     #[inline]
-    fn certifies(&self, motion: &[Option<BodyMotion>], q: &JointVector, threshold: f64) -> bool {
-        if self.lower.len() != motion.len() {
-            return false;
+    fn certifies(&self, motion: &Option<BodyMotion>, b: usize, q: &JointVector, threshold: f64) -> bool {
+        let Some(Some((q_ref, lower))) = self.refs.get(b) else { return false };
+        // +inf: the body has no pair with the scene.
+        if *lower == f64::INFINITY {
+            return true;
         }
-        motion.iter().zip(&self.lower).all(|(m, &lower)| {
-            // A body that cannot be bounded never certifies (unless it is not in the scene's
-            // reach at all: a lower bound of +inf).
-            let moved = m.as_ref().map_or(f64::INFINITY, |m| m.distance(&self.q, q));
-            lower == f64::INFINITY || lower - moved >= threshold + MARGIN
-        })
+        // A body that cannot be bounded never certifies.
+        motion.as_ref().is_some_and(|m| lower - m.distance(q_ref, q) >= threshold + MARGIN)
     }
 }
 
+/// Which crane bodies a memo query must run exactly (a bit per body) and the last model
+/// body whose kinematics they need.
+struct Needed {
+    bodies: u64,
+    last_model_body: Option<usize>,
+}
+
 impl CollisionChecker {
-    /// [`Self::clearance_below`] of `q`, answered from `memo` where its reference
-    /// configuration certifies that every pair is at least `threshold` apart, else by the
-    /// exact query (whose configuration becomes the reference). The same value as
-    /// [`Self::clearance_below`], bit for bit. `data` holds the kinematics of `q` only
-    /// after an exact query.
+    /// [`Self::clearance_below`] of `q`, answered from `memo` for each crane body that its
+    /// reference configuration certifies to be at least `threshold` from every obstacle;
+    /// the other bodies are queried exactly (the kinematics only as far down the chain as
+    /// they need), `q` becoming their reference. The same value as
+    /// [`Self::clearance_below`], bit for bit. `data` is left with partial kinematics.
     pub fn clearance_below_memo(
         &mut self,
         memo: &mut ClearanceMemo,
         model: &Model,
-        data: &mut crate::model::Data,
+        data: &mut Data,
         q: &JointVector,
         threshold: f64,
     ) -> Option<f64> {
-        if self.certified(memo, q, threshold) {
-            return None;
-        }
-        self.update_bounds(model, data, q);
+        let need = self.needed(memo, model, data, q, threshold)?;
         let mut min: Option<f64> = None;
-        memo.lower.clear();
-        memo.lower.resize(self.bodies.len(), f64::INFINITY);
+        let mut lower = [f64::INFINITY; 64];
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
+            if need.bodies & (1 << b) == 0 {
+                continue;
+            }
             let gap = self.aabb_gap_at_update(b, o);
-            let mut lower = gap;
+            let mut low = gap;
             if gap < threshold {
                 let d = self.pair_at_update(b, o).distance;
                 // parry's distances come from points on the shapes (never below the true
-                // distance); the allowance covers the bounding boxes' rounding.
-                lower = lower.max(d - MARGIN * (1.0 + d.abs()));
+                // distance); the allowance covers rounding.
+                low = low.max(d - MARGIN * (1.0 + d.abs()));
                 if d < threshold && min.is_none_or(|m| d < m) {
                     min = Some(d);
                 }
             }
-            memo.lower[b] = memo.lower[b].min(lower);
+            lower[b] = lower[b].min(low);
         }
-        memo.q = *q;
-        memo.exact += 1;
+        self.remember(memo, &need, q, &lower);
         min
     }
 
-    /// [`Self::collision_free`] of `q`, answered from `memo` where its reference
-    /// configuration certifies a positive distance of every pair, else by the exact query
-    /// (its configuration becoming the reference, with bounding-box gaps as the bounds).
-    /// The same answer as [`Self::collision_free`].
+    /// [`Self::collision_free`] of `q`, answered from `memo` for each crane body whose
+    /// reference configuration certifies a positive distance to every obstacle; the other
+    /// bodies are tested exactly (`q` becoming their reference, with bounding-box gaps as
+    /// the bounds). The same answer as [`Self::collision_free`].
     pub fn collision_free_memo(
         &mut self,
         memo: &mut ClearanceMemo,
         model: &Model,
-        data: &mut crate::model::Data,
+        data: &mut Data,
         q: &JointVector,
     ) -> bool {
-        if self.certified(memo, q, 0.0) {
-            return true;
+        let Some(need) = self.needed(memo, model, data, q, 0.0) else { return true };
+        let mut lower = [f64::INFINITY; 64];
+        for &(b, o) in &self.pairs {
+            if need.bodies & (1 << b) != 0 {
+                lower[b] = lower[b].min(self.aabb_gap_at_update(b, o));
+            }
         }
-        self.update_bounds(model, data, q);
-        memo.lower.clear();
-        memo.lower.resize(self.bodies.len(), f64::INFINITY);
+        self.remember(memo, &need, q, &lower);
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
-            memo.lower[b] = memo.lower[b].min(self.aabb_gap_at_update(b, o));
+            if need.bodies & (1 << b) == 0 {
+                continue;
+            }
+            self.ensure_iso(b);
+            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
+            if !super::aabb_overlap(&state.aabb_min, &state.aabb_max, &obs.aabb_min, &obs.aabb_max) {
+                continue;
+            }
+            if super::convex::intersects(&state.iso, &state.shape, &obs.iso, &obs.shape, &mut self.scratch.simplex)
+            {
+                return false;
+            }
         }
-        memo.q = *q;
-        memo.exact += 1;
-        self.collision_free_lazy()
+        true
     }
 
-    fn certified(&self, memo: &mut ClearanceMemo, q: &JointVector, threshold: f64) -> bool {
-        let ok = memo.certifies(&self.motion, q, threshold);
-        memo.certified += usize::from(ok);
-        ok
+    /// The bodies `memo` does not certify at `q`, with their kinematics and placements
+    /// updated; `None` when it certifies them all.
+    fn needed(
+        &mut self,
+        memo: &mut ClearanceMemo,
+        model: &Model,
+        data: &mut Data,
+        q: &JointVector,
+        threshold: f64,
+    ) -> Option<Needed> {
+        assert!(self.bodies.len() <= 64, "at most 64 crane bodies");
+        let mut need = Needed { bodies: 0, last_model_body: None };
+        for b in 0..self.bodies.len() {
+            if memo.certifies(&self.motion[b], b, q, threshold) {
+                memo.certified += 1;
+                continue;
+            }
+            memo.exact += 1;
+            need.bodies |= 1 << b;
+            // A body fixed to the world needs no kinematics.
+            if let Some(i) = self.bodies[b].body {
+                need.last_model_body = need.last_model_body.max(Some(i));
+            }
+        }
+        if need.bodies == 0 {
+            return None;
+        }
+        kinematics_prefix(model, data, q, need.last_model_body);
+        for b in 0..self.bodies.len() {
+            if need.bodies & (1 << b) != 0 {
+                self.update_body(model, data, q, b);
+            }
+        }
+        Some(need)
+    }
+
+    fn remember(&self, memo: &mut ClearanceMemo, need: &Needed, q: &JointVector, lower: &[f64; 64]) {
+        memo.refs.resize(self.bodies.len(), None);
+        for (b, r) in memo.refs.iter_mut().enumerate() {
+            if need.bodies & (1 << b) != 0 {
+                *r = Some((*q, lower[b]));
+            }
+        }
+    }
+}
+
+/// [`forward_kinematics`](crate::kinematics::forward_kinematics) of the model bodies up to
+/// index `last` (a body's parents come before it), the same placements.
+fn kinematics_prefix(model: &Model, data: &mut Data, q: &JointVector, last: Option<usize>) {
+    let Some(last) = last else { return };
+    for (i, body) in model.bodies.iter().enumerate().take(last + 1) {
+        let local = local_placement(body, joint_value(body, q));
+        data.parent_m_body[i] = local;
+        data.world_m_body[i] = match body.parent {
+            Some(p) => data.world_m_body[p].compose(&local),
+            None => local,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::CollisionChecker;
+    use crate::model::{ActuatedVector, Data, Model};
+    use crate::scene::Scenario;
+    use crate::trajectory::HangingOffset;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Configurations along straight actuated paths between random configurations (start
+    /// and goal regions included), grapple hanging: they cross obstacles, graze them and
+    /// pass far from them.
+    fn paths(model: &Model, scenario: &Scenario, seed: u64, n_paths: usize, steps: usize) -> Vec<JointVector> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let hanging = HangingOffset::new(model);
+        let start = scenario.start_qa_or_default(model);
+        let mut out = Vec::new();
+        for p in 0..n_paths {
+            let a = if p % 3 == 0 { start } else { model.limits.sample_actuated(&mut rng) };
+            let b: ActuatedVector = model.limits.sample_actuated(&mut rng);
+            for k in 0..steps {
+                let s = k as f64 / (steps - 1) as f64;
+                out.push(hanging.configuration(&(a + (b - a) * s)));
+            }
+        }
+        out
+    }
+
+    /// The memo's answers are the exact queries' answers, bit for bit, over paths through
+    /// the three scenarios (contact, near contact and far), for the planner's clearance and
+    /// a larger one; and it does answer a good share itself (else the test shows nothing).
+    #[test]
+    fn memo_answers_as_the_exact_queries() {
+        let model = Model::default_crane();
+        for name in ["none", "wall", "trees"] {
+            let scenario = Scenario::builtin(name).unwrap();
+            let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let mut exact = checker.clone();
+            let (mut data, mut data_exact) = (Data::new(&model), Data::new(&model));
+            let qs = paths(&model, &scenario, 11, 60, 120);
+            for threshold in [0.01, 0.3] {
+                let mut memo = ClearanceMemo::new();
+                let (mut hits, mut colliding) = (0, 0);
+                for q in &qs {
+                    let ours = checker.clearance_below_memo(&mut memo, &model, &mut data, q, threshold);
+                    let theirs = exact.clearance_below(&model, &mut data_exact, q, threshold);
+                    assert_eq!(ours.map(f64::to_bits), theirs.map(f64::to_bits), "{name} {q:?}");
+                    hits += usize::from(theirs.is_some());
+                    colliding += usize::from(theirs.is_some_and(|d| d <= 0.0));
+                }
+                assert!(hits > 100 && colliding > 10, "{name}: the paths reach the obstacles ({hits}, {colliding})");
+                assert!(memo.certified > memo.exact / 2, "{name}: {} certified, {} exact", memo.certified, memo.exact);
+            }
+            let mut memo = ClearanceMemo::new();
+            for q in &qs {
+                let ours = checker.collision_free_memo(&mut memo, &model, &mut data, q);
+                assert_eq!(ours, exact.collision_free(&model, &mut data_exact, q), "{name} {q:?}");
+            }
+            assert!(memo.certified > memo.exact / 2, "{name}: {} certified, {} exact", memo.certified, memo.exact);
+        }
+    }
+
+    /// The motion bound holds for the bodies' own points: corners of the boxes and axis end
+    /// points of the cylinders (from the kinematics) move by at most `M_b` between random
+    /// pairs of configurations, near and far apart, and the bound is not slack by orders
+    /// of magnitude.
+    #[test]
+    fn motion_bound_covers_the_bodies_points() {
+        let model = Model::default_crane();
+        let scenario = Scenario::builtin("none").unwrap();
+        let mut checker = CollisionChecker::new(&model, &scenario.scene());
+        let mut data = Data::new(&model);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let hanging = HangingOffset::new(&model);
+        let points = |c: &mut CollisionChecker, data: &mut Data, q: &JointVector| -> Vec<Vec<nalgebra::Vector3<f64>>> {
+            c.update(&model, data, q);
+            (0..c.crane_bodies().len())
+                .map(|b| {
+                    let s = &c.states[b];
+                    match s.shape {
+                        super::super::Convex::Cuboid(cub) => (0..8)
+                            .map(|k| {
+                                let e = cub.half_extents;
+                                let v = nalgebra::Vector3::new(
+                                    if k & 1 == 0 { e.x } else { -e.x },
+                                    if k & 2 == 0 { e.y } else { -e.y },
+                                    if k & 4 == 0 { e.z } else { -e.z },
+                                );
+                                (s.iso * nalgebra::Point3::from(v)).coords
+                            })
+                            .collect(),
+                        _ => vec![s.seg_from, s.seg_to],
+                    }
+                })
+                .collect()
+        };
+        let mut tightest: f64 = 0.0;
+        for k in 0..2000 {
+            let a: ActuatedVector = model.limits.sample_actuated(&mut rng);
+            let b: ActuatedVector = if k % 2 == 0 {
+                a + ActuatedVector::from_fn(|_, _| rng.random_range(-0.05..0.05))
+            } else {
+                model.limits.sample_actuated(&mut rng)
+            };
+            let (qa, qb) = (hanging.configuration(&a), hanging.configuration(&b));
+            let (pa, pb) = (points(&mut checker, &mut data, &qa), points(&mut checker, &mut data, &qb));
+            for (body, (pa, pb)) in pa.iter().zip(&pb).enumerate() {
+                let m = checker.motion[body].as_ref().expect("the shipped crane is bounded").distance(&qa, &qb);
+                for (x, y) in pa.iter().zip(pb) {
+                    let moved = (y - x).norm();
+                    assert!(moved <= m * (1.0 + 1e-12), "body {body}: a point moved {moved} > bound {m}");
+                    tightest = tightest.max(moved / m);
+                }
+            }
+        }
+        assert!(tightest > 0.2, "the bound is within 5x of the largest motion ({tightest})");
     }
 }

@@ -242,7 +242,16 @@ impl CollisionChecker {
     /// [`Self::update`].
     fn update_bounds(&mut self, model: &Model, data: &mut Data, q: &JointVector) {
         forward_kinematics(model, data, q);
-        for (body, state) in self.bodies.iter().zip(self.states.iter_mut()) {
+        for b in 0..self.bodies.len() {
+            self.update_body(model, data, q, b);
+        }
+    }
+
+    /// Body `b`'s part of [`Self::update_bounds`], from the kinematics in `data`.
+    #[inline]
+    fn update_body(&mut self, model: &Model, data: &Data, q: &JointVector, b: usize) {
+        let (body, state) = (&self.bodies[b], &mut self.states[b]);
+        {
             let frame = frame_placement(model, data, body.frame);
             match body.local {
                 LocalShape::Box { center, half_extents } => {
