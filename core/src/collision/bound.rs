@@ -33,13 +33,36 @@ pub const MARGIN: f64 = 1e-6;
 /// bounded, m: the reach of the joints above it grows with the extension.
 const EXTENSION_SLACK: f64 = 0.5;
 
-/// Motion bound of one crane body: `M_b(q, q') = Σ_j k[j] |q'_j − q_j|` while every
-/// coordinate `j` stays within `|q_j| ≤ reach[j]` at both ends (infinite for revolute
-/// coordinates). `None` when the body cannot be bounded (a growing cylinder whose growth is
-/// not along its axis).
+/// Longest joint chain above a crane body that [`BodyMotion`] bounds.
+const MAX_CHAIN: usize = 8;
+
+/// One joint above a crane body, nearest first.
+#[derive(Clone, Debug)]
+struct ChainJoint {
+    /// Model body the joint moves (its frame's origin lies on the joint's axis).
+    model_body: usize,
+    coord: usize,
+    /// `|multiplier|`: joint speed per coordinate speed.
+    m: f64,
+    /// Axis in the body's frame; `None` for a prismatic joint.
+    axis: Option<nalgebra::Vector3<f64>>,
+    /// Largest distance of the crane body's points from the axis over all configurations
+    /// within the bounded range, m (sum of the link offsets down to the body and the
+    /// shape's extent).
+    reach: f64,
+}
+
+/// Motion bound of one crane body: every point of the body moves by at most
+/// [`Self::distance`] between two configurations while every prismatic coordinate `j` stays
+/// within `|q_j| ≤ reach[j]` at both ends (the reaches of the joints above it assume so).
+/// `None` from [`Self::new`] when the body cannot be bounded (a growing cylinder whose
+/// growth is not along its axis, or a longer chain than [`MAX_CHAIN`]).
 #[derive(Clone, Debug)]
 pub(super) struct BodyMotion {
-    k: [f64; NQ],
+    chain: Vec<ChainJoint>,
+    /// `|∂end/∂q4|` of a growing cylinder (0 otherwise): its points move by at most this per
+    /// metre of q4 relative to the body's frame.
+    growth: f64,
     reach: [f64; NQ],
 }
 
@@ -55,7 +78,7 @@ impl BodyMotion {
             }
         });
         let q4 = super::Q4;
-        let mut k = [0.0; NQ];
+        let mut growth = 0.0;
         // The shape's extent in its body's frame.
         let frame = &model.frames[body.frame];
         let extent = frame.placement.trans.norm()
@@ -66,46 +89,94 @@ impl BodyMotion {
                         let axis = to - from;
                         if axis.cross(&to_per_q4).norm() > 1e-12 * axis.norm() * to_per_q4.norm()
                             || axis.dot(&to_per_q4) < 0.0
+                            || !reach[q4].is_finite()
                         {
                             return None;
                         }
-                        k[q4] += to_per_q4.norm();
+                        growth = to_per_q4.norm();
                     }
                     from.norm().max(to.norm() + to_per_q4.norm() * reach[q4]) + radius
                 }
             };
-        // Up the chain: each joint moves the body by at most its reach times the joint
-        // speed; the reach grows by each link passed.
+        // Up the chain: the reach from each joint's axis grows by each link passed.
         let mut reach_here = extent;
+        let mut chain = Vec::new();
         let mut cursor = frame.body;
         while let Some(i) = cursor {
             let b = &model.bodies[i];
             let m = b.multiplier.abs();
-            match b.kind {
-                JointKind::Revolute => k[b.coord] += m * reach_here,
-                JointKind::Prismatic => k[b.coord] += m,
-            }
+            let revolute = b.kind == JointKind::Revolute;
+            chain.push(ChainJoint {
+                model_body: i,
+                coord: b.coord,
+                m,
+                axis: revolute.then_some(b.axis),
+                reach: reach_here,
+            });
             reach_here += b.joint_placement.trans.norm();
-            if b.kind == JointKind::Prismatic {
+            if !revolute {
                 reach_here += m * reach[b.coord];
             }
             cursor = b.parent;
         }
-        Some(BodyMotion { k, reach })
+        (chain.len() <= MAX_CHAIN).then_some(BodyMotion { chain, growth, reach })
     }
 
-    /// `M_b(q0, q1)`, or infinity where a coordinate leaves the bounded range.
+    /// Distances of the body's points from each chain joint's axis at the reference whose
+    /// kinematics `data` holds, given a sphere around the body (centre, radius), m; each
+    /// at most the joint's global reach.
+    fn axis_distances(&self, data: &Data, center: &nalgebra::Vector3<f64>, radius: f64) -> [f64; MAX_CHAIN] {
+        let mut r = [f64::INFINITY; MAX_CHAIN];
+        for (r, j) in r.iter_mut().zip(&self.chain) {
+            *r = match j.axis {
+                Some(axis) => {
+                    let w = &data.world_m_body[j.model_body];
+                    let d = (center - w.trans).cross(&(w.rot * axis)).norm() + radius;
+                    // Rounding of the kinematics and of the sphere: far below the allowance.
+                    (d * (1.0 + 1e-9) + 1e-9).min(j.reach)
+                }
+                None => j.reach,
+            };
+        }
+        r
+    }
+
+    /// How far any point of the body can move from `q0` to `q1` (straight in joint space),
+    /// given each chain joint's axis distance at `q0` (`r0`, [`Self::axis_distances`]; the
+    /// global reaches where unknown), or infinity where a prismatic coordinate leaves the
+    /// bounded range. Along the path a point's distance from joint `j`'s axis changes by no
+    /// more than the motion the joints below `j` give it, so joint `j` moves the point by at
+    /// most `|Δq_j|·min(reach_j, r0_j + motion below j)`.
     #[inline]
-    fn distance(&self, q0: &JointVector, q1: &JointVector) -> f64 {
-        let mut m = 0.0;
+    fn distance_from(&self, r0: &[f64; MAX_CHAIN], q0: &JointVector, q1: &JointVector) -> f64 {
         for j in 0..NQ {
             if q0[j].abs() > self.reach[j] || q1[j].abs() > self.reach[j] {
                 return f64::INFINITY;
             }
-            m += self.k[j] * (q1[j] - q0[j]).abs();
         }
-        m
+        let mut below = self.growth * (q1[super::Q4] - q0[super::Q4]).abs();
+        for (j, &r) in self.chain.iter().zip(r0) {
+            let dq = j.m * (q1[j.coord] - q0[j.coord]).abs();
+            below += if j.axis.is_some() { dq * j.reach.min(r + below) } else { dq };
+        }
+        below
     }
+
+    /// [`Self::distance_from`] with the global reaches.
+    #[cfg(test)]
+    fn distance(&self, q0: &JointVector, q1: &JointVector) -> f64 {
+        self.distance_from(&[f64::INFINITY; MAX_CHAIN], q0, q1)
+    }
+}
+
+/// A crane body's reference for [`ClearanceMemo`].
+#[derive(Clone, Copy, Debug)]
+struct Reference {
+    q: JointVector,
+    /// Lower bound of the body's distance to every obstacle at `q`, m.
+    lower: f64,
+    /// The body's distances from its chain joints' axes at `q`.
+    axis_distances: [f64; MAX_CHAIN],
 }
 
 /// Per crane body, a reference configuration and a lower bound of the body's distance to
@@ -114,8 +185,7 @@ impl BodyMotion {
 /// (`certified`) and of those it ran exactly (`exact`).
 #[derive(Clone, Debug, Default)]
 pub struct ClearanceMemo {
-    /// Per crane body: (reference, lower bound of its distance to every obstacle there, m).
-    refs: Vec<Option<(JointVector, f64)>>,
+    refs: Vec<Option<Reference>>,
     pub certified: usize,
     pub exact: usize,
 }
@@ -134,13 +204,15 @@ impl ClearanceMemo {
     /// `q`?
     #[inline]
     fn certifies(&self, motion: &Option<BodyMotion>, b: usize, q: &JointVector, threshold: f64) -> bool {
-        let Some(Some((q_ref, lower))) = self.refs.get(b) else { return false };
+        let Some(Some(r)) = self.refs.get(b) else { return false };
         // +inf: the body has no pair with the scene.
-        if *lower == f64::INFINITY {
+        if r.lower == f64::INFINITY {
             return true;
         }
         // A body that cannot be bounded never certifies.
-        motion.as_ref().is_some_and(|m| lower - m.distance(q_ref, q) >= threshold + MARGIN)
+        motion
+            .as_ref()
+            .is_some_and(|m| r.lower - m.distance_from(&r.axis_distances, &r.q, q) >= threshold + MARGIN)
     }
 }
 
@@ -186,7 +258,7 @@ impl CollisionChecker {
             }
             lower[b] = lower[b].min(low);
         }
-        self.remember(memo, &need, q, &lower);
+        self.remember(memo, data, &need, q, &lower);
         min
     }
 
@@ -208,7 +280,7 @@ impl CollisionChecker {
                 lower[b] = lower[b].min(self.aabb_gap_at_update(b, o));
             }
         }
-        self.remember(memo, &need, q, &lower);
+        self.remember(memo, data, &need, q, &lower);
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
             if need.bodies & (1 << b) == 0 {
@@ -263,11 +335,19 @@ impl CollisionChecker {
         Some(need)
     }
 
-    fn remember(&self, memo: &mut ClearanceMemo, need: &Needed, q: &JointVector, lower: &[f64; 64]) {
+    /// Make `q` the reference of the bodies queried exactly, with their lower bounds and
+    /// (from the kinematics in `data`) their axis distances.
+    fn remember(&self, memo: &mut ClearanceMemo, data: &Data, need: &Needed, q: &JointVector, lower: &[f64; 64]) {
         memo.refs.resize(self.bodies.len(), None);
         for (b, r) in memo.refs.iter_mut().enumerate() {
             if need.bodies & (1 << b) != 0 {
-                *r = Some((*q, lower[b]));
+                let s = &self.states[b];
+                let center = (s.aabb_min + s.aabb_max) * 0.5;
+                let radius = (s.aabb_max - s.aabb_min).norm() * 0.5;
+                let axis_distances = self.motion[b]
+                    .as_ref()
+                    .map_or([f64::INFINITY; MAX_CHAIN], |m| m.axis_distances(data, &center, radius));
+                *r = Some(Reference { q: *q, lower: lower[b], axis_distances });
             }
         }
     }
@@ -393,9 +473,19 @@ mod tests {
                 model.limits.sample_actuated(&mut rng)
             };
             let (qa, qb) = (hanging.configuration(&a), hanging.configuration(&b));
-            let (pa, pb) = (points(&mut checker, &mut data, &qa), points(&mut checker, &mut data, &qb));
+            let pa = points(&mut checker, &mut data, &qa);
+            let r0: Vec<[f64; MAX_CHAIN]> = (0..pa.len())
+                .map(|b| {
+                    let s = &checker.states[b];
+                    let (c, r) = ((s.aabb_min + s.aabb_max) * 0.5, (s.aabb_max - s.aabb_min).norm() * 0.5);
+                    checker.motion[b].as_ref().unwrap().axis_distances(&data, &c, r)
+                })
+                .collect();
+            let pb = points(&mut checker, &mut data, &qb);
             for (body, (pa, pb)) in pa.iter().zip(&pb).enumerate() {
-                let m = checker.motion[body].as_ref().expect("the shipped crane is bounded").distance(&qa, &qb);
+                let motion = checker.motion[body].as_ref().expect("the shipped crane is bounded");
+                let (global, m) = (motion.distance(&qa, &qb), motion.distance_from(&r0[body], &qa, &qb));
+                assert!(m <= global, "the reference's axis distances only tighten the bound");
                 for (x, y) in pa.iter().zip(pb) {
                     let moved = (y - x).norm();
                     assert!(moved <= m * (1.0 + 1e-12), "body {body}: a point moved {moved} > bound {m}");
