@@ -64,6 +64,8 @@ pub(super) struct BodyMotion {
     /// metre of q4 relative to the body's frame.
     growth: f64,
     reach: [f64; NQ],
+    /// The coordinates with a finite reach (the prismatic ones).
+    bounded: Vec<usize>,
 }
 
 impl BodyMotion {
@@ -119,7 +121,8 @@ impl BodyMotion {
             }
             cursor = b.parent;
         }
-        (chain.len() <= MAX_CHAIN).then_some(BodyMotion { chain, growth, reach })
+        let bounded = (0..NQ).filter(|&j| reach[j].is_finite()).collect();
+        (chain.len() <= MAX_CHAIN).then_some(BodyMotion { chain, growth, reach, bounded })
     }
 
     /// Distances of the body's points from each chain joint's axis at the reference whose
@@ -160,6 +163,25 @@ impl BodyMotion {
             below += if j.axis.is_some() { dq * j.reach.min(r + below) } else { dq };
         }
         below
+    }
+
+    /// Is [`Self::distance_from`] at most `budget`? (Stops summing once it is above.)
+    #[inline]
+    fn within(&self, r0: &[f64; MAX_CHAIN], q0: &JointVector, q1: &JointVector, budget: f64) -> bool {
+        for &j in &self.bounded {
+            if q0[j].abs() > self.reach[j] || q1[j].abs() > self.reach[j] {
+                return false;
+            }
+        }
+        let mut below = self.growth * (q1[super::Q4] - q0[super::Q4]).abs();
+        for (j, &r) in self.chain.iter().zip(r0) {
+            let dq = j.m * (q1[j.coord] - q0[j.coord]).abs();
+            below += if j.axis.is_some() { dq * j.reach.min(r + below) } else { dq };
+            if below > budget {
+                return false;
+            }
+        }
+        true
     }
 
     /// [`Self::distance_from`] with the global reaches.
@@ -210,9 +232,8 @@ impl ClearanceMemo {
             return true;
         }
         // A body that cannot be bounded never certifies.
-        motion
-            .as_ref()
-            .is_some_and(|m| r.lower - m.distance_from(&r.axis_distances, &r.q, q) >= threshold + MARGIN)
+        let budget = r.lower - (threshold + MARGIN);
+        budget >= 0.0 && motion.as_ref().is_some_and(|m| m.within(&r.axis_distances, &r.q, q, budget))
     }
 }
 
@@ -240,12 +261,21 @@ impl CollisionChecker {
         let need = self.needed(memo, model, data, q, threshold)?;
         let mut min: Option<f64> = None;
         let mut lower = [f64::INFINITY; 64];
+        let mut lower2 = [f64::INFINITY; 64];
+        let far2 = threshold * threshold * (1.0 + 1e-12);
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
             if need.bodies & (1 << b) == 0 {
                 continue;
             }
-            let gap = self.aabb_gap_at_update(b, o);
+            // Most pairs are far apart: their squared gap decides without a square root
+            // (beyond `threshold²` by more than the rounding, the gap is ≥ `threshold`).
+            let gap2 = self.aabb_gap_squared_at_update(b, o);
+            if gap2 > far2 {
+                lower2[b] = lower2[b].min(gap2);
+                continue;
+            }
+            let gap = gap2.sqrt();
             let mut low = gap;
             if gap < threshold {
                 let d = self.pair_at_update(b, o).distance;
@@ -257,6 +287,9 @@ impl CollisionChecker {
                 }
             }
             lower[b] = lower[b].min(low);
+        }
+        for (l, l2) in lower.iter_mut().zip(lower2).take(self.bodies.len()) {
+            *l = l.min(l2.sqrt());
         }
         self.remember(memo, data, &need, q, &lower);
         min

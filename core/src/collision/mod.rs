@@ -405,11 +405,18 @@ impl CollisionChecker {
     /// bounding boxes (0 when they overlap), m. Costs a few comparisons instead of a GJK
     /// query, so callers that only need distances below some threshold can skip far pairs.
     pub fn aabb_gap_at_update(&self, body: usize, obstacle: usize) -> f64 {
+        // nalgebra's `norm` is the square root of `norm_squared`.
+        self.aabb_gap_squared_at_update(body, obstacle).sqrt()
+    }
+
+    /// The square of [`Self::aabb_gap_at_update`].
+    #[inline]
+    fn aabb_gap_squared_at_update(&self, body: usize, obstacle: usize) -> f64 {
         let (s, g) = (&self.states[body], &self.obstacle_geom[obstacle]);
         let gap = Vector3::from_fn(|i, _| {
             (g.aabb_min[i] - s.aabb_max[i]).max(s.aabb_min[i] - g.aabb_max[i]).max(0.0)
         });
-        gap.norm()
+        gap.norm_squared()
     }
 
     /// Signed distance of one pair for the placements of the last [`Self::update`].

@@ -449,12 +449,13 @@ pub(super) fn colliding_phases(
 ) -> Vec<f64> {
     let mut c = checker.clone();
     let mut d = Data::new(model);
+    let mut memo = ClearanceMemo::new();
     let mut out = Vec::new();
     for i in 0..n {
         let s = i as f64 / (n - 1) as f64;
         let (p, _, _) = spline.eval(s);
         let qa = ActuatedVector::from_iterator(p.iter().copied());
-        if !c.collision_free(model, &mut d, &hanging.configuration(&qa)) {
+        if !c.collision_free_memo(&mut memo, model, &mut d, &hanging.configuration(&qa)) {
             for k in [i.saturating_sub(1), i, (i + 1).min(n - 1)] {
                 out.push(k as f64 / (n - 1) as f64);
             }
@@ -588,6 +589,11 @@ pub(super) fn search(
         }
     };
     let (xb, fb) = es.best();
+    if std::env::var("VP_STATS").is_ok() {
+        let v = scratch.lock().unwrap();
+        let (c, e) = v.iter().fold((0, 0), |(c, e), s| (c + s.2.certified, e + s.2.exact));
+        eprintln!("STATS certified {c} exact {e}");
+    }
     (xb.to_vec(), fb, es.generation(), stop)
 }
 
