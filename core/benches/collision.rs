@@ -1,13 +1,18 @@
 //! Collision query timings (one core): the boolean check of the planners' hot loop and the
 //! full signed-distance set of the iLQR, over fixed sets of random collision-free
 //! configurations (seeded, grapple hanging plumb). Each iteration runs one configuration;
-//! criterion's reported time is per configuration (FK included).
+//! criterion's reported time is per configuration (FK included). `clearance_paths/*`: the
+//! VP-STO cost's clearance query (10 mm) over 5000 configurations on 50 straight paths of
+//! 100 phases, exact at every configuration (`exact`) and through a
+//! [`ClearanceMemo`](craneplan::collision::ClearanceMemo) (`memo`, the same answers); one
+//! iteration is all 5000.
 //!
 //! `CARGO_TARGET_DIR=/work/target-scene cargo bench -p craneplan --bench collision`
 
-use craneplan::collision::CollisionChecker;
-use craneplan::model::{ACTUATED, Data, JointVector, Limits, Model};
+use craneplan::collision::{ClearanceMemo, CollisionChecker};
+use craneplan::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model};
 use craneplan::scene::Scenario;
+use craneplan::trajectory::HangingOffset;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -78,5 +83,43 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// 50 straight actuated paths of 100 phases between random configurations (every third
+/// from the scenario's start), grapple hanging.
+fn paths(model: &Model, scenario: &Scenario) -> Vec<JointVector> {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let hanging = HangingOffset::new(model);
+    let start = scenario.start_qa_or_default(model);
+    let mut out = Vec::with_capacity(5000);
+    for p in 0..50 {
+        let a = if p % 3 == 0 { start } else { model.limits.sample_actuated(&mut rng) };
+        let b: ActuatedVector = model.limits.sample_actuated(&mut rng);
+        out.extend((0..100).map(|k| hanging.configuration(&(a + (b - a) * (k as f64 / 99.0)))));
+    }
+    out
+}
+
+fn bench_paths(c: &mut Criterion) {
+    let model = Model::default_crane();
+    let mut data = Data::new(&model);
+    for name in ["none", "wall", "trees"] {
+        let scenario = Scenario::builtin(name).expect("shipped scenario parses");
+        let mut checker = CollisionChecker::new(&model, &scenario.scene());
+        let qs = paths(&model, &scenario);
+        c.bench_function(&format!("clearance_paths/exact/{name}"), |b| {
+            b.iter(|| {
+                qs.iter().filter(|q| checker.clearance_below(&model, &mut data, q, 0.01).is_some()).count()
+            })
+        });
+        c.bench_function(&format!("clearance_paths/memo/{name}"), |b| {
+            b.iter(|| {
+                let mut memo = ClearanceMemo::new();
+                qs.iter()
+                    .filter(|q| checker.clearance_below_memo(&mut memo, &model, &mut data, q, 0.01).is_some())
+                    .count()
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_paths);
 criterion_main!(benches);

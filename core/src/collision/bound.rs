@@ -144,13 +144,9 @@ impl BodyMotion {
         r
     }
 
-    /// How far any point of the body can move from `q0` to `q1` (straight in joint space),
-    /// given each chain joint's axis distance at `q0` (`r0`, [`Self::axis_distances`]; the
-    /// global reaches where unknown), or infinity where a prismatic coordinate leaves the
-    /// bounded range. Along the path a point's distance from joint `j`'s axis changes by no
-    /// more than the motion the joints below `j` give it, so joint `j` moves the point by at
-    /// most `|Δq_j|·min(reach_j, r0_j + motion below j)`.
+    /// The bound [`Self::within`] compares, in full (for the tests).
     #[inline]
+    #[cfg(test)]
     fn distance_from(&self, r0: &[f64; MAX_CHAIN], q0: &JointVector, q1: &JointVector) -> f64 {
         for j in 0..NQ {
             if q0[j].abs() > self.reach[j] || q1[j].abs() > self.reach[j] {
@@ -165,7 +161,13 @@ impl BodyMotion {
         below
     }
 
-    /// Is [`Self::distance_from`] at most `budget`? (Stops summing once it is above.)
+    /// Is the distance any point of the body can move from `q0` to `q1` (straight in joint
+    /// space) at most `budget`? (Summing stops once it is above.) The distance is bounded
+    /// given each chain joint's axis distance at `q0` (`r0`, [`Self::axis_distances`]; the
+    /// global reaches where unknown), and unbounded (no) where a prismatic coordinate leaves the
+    /// bounded range. Along the path a point's distance from joint `j`'s axis changes by no
+    /// more than the motion the joints below `j` give it, so joint `j` moves the point by at
+    /// most `|Δq_j|·min(reach_j, r0_j + motion below j)`.
     #[inline]
     fn within(&self, r0: &[f64; MAX_CHAIN], q0: &JointVector, q1: &JointVector, budget: f64) -> bool {
         for &j in &self.bounded {
@@ -184,7 +186,7 @@ impl BodyMotion {
         true
     }
 
-    /// [`Self::distance_from`] with the global reaches.
+    /// The bound with the global reaches (for the tests).
     #[cfg(test)]
     fn distance(&self, q0: &JointVector, q1: &JointVector) -> f64 {
         self.distance_from(&[f64::INFINITY; MAX_CHAIN], q0, q1)
@@ -324,8 +326,13 @@ impl CollisionChecker {
             if !super::aabb_overlap(&state.aabb_min, &state.aabb_max, &obs.aabb_min, &obs.aabb_max) {
                 continue;
             }
-            if super::convex::intersects(&state.iso, &state.shape, &obs.iso, &obs.shape, &mut self.scratch.simplex)
-            {
+            if super::convex::intersects(
+                &state.iso,
+                &state.shape,
+                &obs.iso,
+                &obs.shape,
+                &mut self.scratch.simplex,
+            ) {
                 return false;
             }
         }
@@ -370,7 +377,14 @@ impl CollisionChecker {
 
     /// Make `q` the reference of the bodies queried exactly, with their lower bounds and
     /// (from the kinematics in `data`) their axis distances.
-    fn remember(&self, memo: &mut ClearanceMemo, data: &Data, need: &Needed, q: &JointVector, lower: &[f64; 64]) {
+    fn remember(
+        &self,
+        memo: &mut ClearanceMemo,
+        data: &Data,
+        need: &Needed,
+        q: &JointVector,
+        lower: &[f64; 64],
+    ) {
         memo.refs.resize(self.bodies.len(), None);
         for (b, r) in memo.refs.iter_mut().enumerate() {
             if need.bodies & (1 << b) != 0 {
@@ -413,7 +427,13 @@ mod tests {
     /// Configurations along straight actuated paths between random configurations (start
     /// and goal regions included), grapple hanging: they cross obstacles, graze them and
     /// pass far from them.
-    fn paths(model: &Model, scenario: &Scenario, seed: u64, n_paths: usize, steps: usize) -> Vec<JointVector> {
+    fn paths(
+        model: &Model,
+        scenario: &Scenario,
+        seed: u64,
+        n_paths: usize,
+        steps: usize,
+    ) -> Vec<JointVector> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let hanging = HangingOffset::new(model);
         let start = scenario.start_qa_or_default(model);
@@ -451,15 +471,28 @@ mod tests {
                     hits += usize::from(theirs.is_some());
                     colliding += usize::from(theirs.is_some_and(|d| d <= 0.0));
                 }
-                assert!(hits > 100 && colliding > 10, "{name}: the paths reach the obstacles ({hits}, {colliding})");
-                assert!(memo.certified > memo.exact / 2, "{name}: {} certified, {} exact", memo.certified, memo.exact);
+                assert!(
+                    hits > 100 && colliding > 10,
+                    "{name}: the paths reach the obstacles ({hits}, {colliding})"
+                );
+                assert!(
+                    memo.certified > memo.exact / 2,
+                    "{name}: {} certified, {} exact",
+                    memo.certified,
+                    memo.exact
+                );
             }
             let mut memo = ClearanceMemo::new();
             for q in &qs {
                 let ours = checker.collision_free_memo(&mut memo, &model, &mut data, q);
                 assert_eq!(ours, exact.collision_free(&model, &mut data_exact, q), "{name} {q:?}");
             }
-            assert!(memo.certified > memo.exact / 2, "{name}: {} certified, {} exact", memo.certified, memo.exact);
+            assert!(
+                memo.certified > memo.exact / 2,
+                "{name}: {} certified, {} exact",
+                memo.certified,
+                memo.exact
+            );
         }
     }
 
@@ -475,7 +508,10 @@ mod tests {
         let mut data = Data::new(&model);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let hanging = HangingOffset::new(&model);
-        let points = |c: &mut CollisionChecker, data: &mut Data, q: &JointVector| -> Vec<Vec<nalgebra::Vector3<f64>>> {
+        let points = |c: &mut CollisionChecker,
+                      data: &mut Data,
+                      q: &JointVector|
+         -> Vec<Vec<nalgebra::Vector3<f64>>> {
             c.update(&model, data, q);
             (0..c.crane_bodies().len())
                 .map(|b| {

@@ -18,6 +18,12 @@
 //!   apart are solved through the cylinder's axis segment (exact when the closest axis
 //!   point is interior) or by alternating exact projections certified by a separating
 //!   plane (gap ≤ 1e-13 relative), GJK/EPA being the fallback;
+//! * [`CollisionChecker::clearance_below`] — the smallest distance below a threshold (the
+//!   VP-STO cost's query), skipping pairs whose bounding boxes are that far apart;
+//! * [`CollisionChecker::clearance_below_memo`] / [`CollisionChecker::collision_free_memo`]
+//!   — the same answers for a sequence of configurations, skipping each crane body that a
+//!   nearby reference configuration certifies clear through a bound of the body's motion
+//!   (`bound`, [`ClearanceMemo`]);
 //! * [`CollisionChecker::distance_gradient`] — `∂d/∂q` of one pair (7 joints);
 //! * [`CollisionChecker::penetration_depth`] and [`CollisionChecker::overlap_volume`] for
 //!   the evaluation (wall depth, tree volume).
@@ -251,46 +257,44 @@ impl CollisionChecker {
     #[inline]
     fn update_body(&mut self, model: &Model, data: &Data, q: &JointVector, b: usize) {
         let (body, state) = (&self.bodies[b], &mut self.states[b]);
-        {
-            let frame = frame_placement(model, data, body.frame);
-            match body.local {
-                LocalShape::Box { center, half_extents } => {
-                    let c = frame.transform_point(&center);
-                    let e = frame.rot.abs() * half_extents;
-                    *state = BodyState {
-                        iso: Isometry3::from_parts(Translation3::from(c), UnitQuaternion::identity()),
-                        shape: Convex::Cuboid(Cuboid::new(half_extents)),
-                        aabb_min: c - e,
-                        aabb_max: c + e,
-                        seg_from: c,
-                        seg_to: c,
-                        growth: Vector3::zeros(),
-                        frame_rot: frame.rot,
-                        axis_local: None,
-                        iso_ready: false,
-                    };
-                }
-                LocalShape::Cylinder { from, to, to_per_q4, radius } => {
-                    let end = to + to_per_q4 * q[Q4];
-                    let d_local = end - from;
-                    let len = d_local.norm().max(1e-9);
-                    let a = frame.transform_point(&from);
-                    let b = frame.transform_point(&end);
-                    let axis = (b - a) / len;
-                    let e = Vector3::from_fn(|i, _| radius * (1.0 - axis[i] * axis[i]).max(0.0).sqrt());
-                    *state = BodyState {
-                        iso: Isometry3::from_parts(Translation3::from((a + b) * 0.5), UnitQuaternion::identity()),
-                        shape: Convex::Cylinder(Cylinder::new(0.5 * len, radius)),
-                        aabb_min: a.inf(&b) - e,
-                        aabb_max: a.sup(&b) + e,
-                        seg_from: a,
-                        seg_to: b,
-                        growth: frame.rot * to_per_q4,
-                        frame_rot: frame.rot,
-                        axis_local: Some(d_local / len),
-                        iso_ready: false,
-                    };
-                }
+        let frame = frame_placement(model, data, body.frame);
+        match body.local {
+            LocalShape::Box { center, half_extents } => {
+                let c = frame.transform_point(&center);
+                let e = frame.rot.abs() * half_extents;
+                *state = BodyState {
+                    iso: Isometry3::from_parts(Translation3::from(c), UnitQuaternion::identity()),
+                    shape: Convex::Cuboid(Cuboid::new(half_extents)),
+                    aabb_min: c - e,
+                    aabb_max: c + e,
+                    seg_from: c,
+                    seg_to: c,
+                    growth: Vector3::zeros(),
+                    frame_rot: frame.rot,
+                    axis_local: None,
+                    iso_ready: false,
+                };
+            }
+            LocalShape::Cylinder { from, to, to_per_q4, radius } => {
+                let end = to + to_per_q4 * q[Q4];
+                let d_local = end - from;
+                let len = d_local.norm().max(1e-9);
+                let a = frame.transform_point(&from);
+                let b = frame.transform_point(&end);
+                let axis = (b - a) / len;
+                let e = Vector3::from_fn(|i, _| radius * (1.0 - axis[i] * axis[i]).max(0.0).sqrt());
+                *state = BodyState {
+                    iso: Isometry3::from_parts(Translation3::from((a + b) * 0.5), UnitQuaternion::identity()),
+                    shape: Convex::Cylinder(Cylinder::new(0.5 * len, radius)),
+                    aabb_min: a.inf(&b) - e,
+                    aabb_max: a.sup(&b) + e,
+                    seg_from: a,
+                    seg_to: b,
+                    growth: frame.rot * to_per_q4,
+                    frame_rot: frame.rot,
+                    axis_local: Some(d_local / len),
+                    iso_ready: false,
+                };
             }
         }
     }

@@ -19,10 +19,14 @@
 //! - `rollout`: [`Rollouts`], a population at the K phases (durations, violations);
 //! - `optimize`: the generic search;
 //! - `crane`: the crane planner ([`VpstoSettings`], [`plan`], [`plan_with`]);
+//! - `cost`: the crane cost of a candidate and the dense checks around it;
 //! - `refine`: the search from a given guess ([`refine_from`], the hybrid's refinement);
 //! - [`cmaes`]: the optimiser; [`mirror`]: the reference's benchmark problem.
 
 pub mod cmaes;
+mod cost;
+#[cfg(test)]
+mod cost_tests;
 mod crane;
 pub mod mirror;
 mod optimize;
