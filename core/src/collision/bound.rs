@@ -293,7 +293,7 @@ impl CollisionChecker {
         for (l, l2) in lower.iter_mut().zip(lower2).take(self.bodies.len()) {
             *l = l.min(l2.sqrt());
         }
-        self.remember(memo, data, &need, q, &lower);
+        self.remember(memo, data, &need, q, threshold, &lower);
         min
     }
 
@@ -315,7 +315,7 @@ impl CollisionChecker {
                 lower[b] = lower[b].min(self.aabb_gap_at_update(b, o));
             }
         }
-        self.remember(memo, data, &need, q, &lower);
+        self.remember(memo, data, &need, q, 0.0, &lower);
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
             if need.bodies & (1 << b) == 0 {
@@ -376,13 +376,15 @@ impl CollisionChecker {
     }
 
     /// Make `q` the reference of the bodies queried exactly, with their lower bounds and
-    /// (from the kinematics in `data`) their axis distances.
+    /// (from the kinematics in `data`) their axis distances where they can certify
+    /// `threshold`.
     fn remember(
         &self,
         memo: &mut ClearanceMemo,
         data: &Data,
         need: &Needed,
         q: &JointVector,
+        threshold: f64,
         lower: &[f64; 64],
     ) {
         memo.refs.resize(self.bodies.len(), None);
@@ -391,9 +393,12 @@ impl CollisionChecker {
                 let s = &self.states[b];
                 let center = (s.aabb_min + s.aabb_max) * 0.5;
                 let radius = (s.aabb_max - s.aabb_min).norm() * 0.5;
-                let axis_distances = self.motion[b]
-                    .as_ref()
-                    .map_or([f64::INFINITY; MAX_CHAIN], |m| m.axis_distances(data, &center, radius));
+                // A reference that cannot certify this threshold (a body within it of an
+                // obstacle) needs no axis distances.
+                let axis_distances = match &self.motion[b] {
+                    Some(m) if lower[b] >= threshold + MARGIN => m.axis_distances(data, &center, radius),
+                    _ => [f64::INFINITY; MAX_CHAIN],
+                };
                 *r = Some(Reference { q: *q, lower: lower[b], axis_distances });
             }
         }
