@@ -33,6 +33,9 @@ pub const MARGIN: f64 = 1e-6;
 /// bounded, m: the reach of the joints above it grows with the extension.
 const EXTENSION_SLACK: f64 = 0.5;
 
+/// Most crane bodies a memo tracks (a bit each); checkers with more query exactly.
+const MAX_BODIES: usize = 64;
+
 /// Longest joint chain above a crane body that [`BodyMotion`] bounds.
 const MAX_CHAIN: usize = 8;
 
@@ -260,10 +263,13 @@ impl CollisionChecker {
         q: &JointVector,
         threshold: f64,
     ) -> Option<f64> {
+        if self.bodies.len() > MAX_BODIES {
+            return self.clearance_below(model, data, q, threshold);
+        }
         let need = self.needed(memo, model, data, q, threshold)?;
         let mut min: Option<f64> = None;
-        let mut lower = [f64::INFINITY; 64];
-        let mut lower2 = [f64::INFINITY; 64];
+        let mut lower = [f64::INFINITY; MAX_BODIES];
+        let mut lower2 = [f64::INFINITY; MAX_BODIES];
         let far2 = threshold * threshold * (1.0 + 1e-12);
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
@@ -308,8 +314,11 @@ impl CollisionChecker {
         data: &mut Data,
         q: &JointVector,
     ) -> bool {
+        if self.bodies.len() > MAX_BODIES {
+            return self.collision_free(model, data, q);
+        }
         let Some(need) = self.needed(memo, model, data, q, 0.0) else { return true };
-        let mut lower = [f64::INFINITY; 64];
+        let mut lower = [f64::INFINITY; MAX_BODIES];
         for &(b, o) in &self.pairs {
             if need.bodies & (1 << b) != 0 {
                 lower[b] = lower[b].min(self.aabb_gap_at_update(b, o));
@@ -349,7 +358,6 @@ impl CollisionChecker {
         q: &JointVector,
         threshold: f64,
     ) -> Option<Needed> {
-        assert!(self.bodies.len() <= 64, "at most 64 crane bodies");
         let mut need = Needed { bodies: 0, last_model_body: None };
         for b in 0..self.bodies.len() {
             if memo.certifies(&self.motion[b], b, q, threshold) {
@@ -385,7 +393,7 @@ impl CollisionChecker {
         need: &Needed,
         q: &JointVector,
         threshold: f64,
-        lower: &[f64; 64],
+        lower: &[f64; MAX_BODIES],
     ) {
         memo.refs.resize(self.bodies.len(), None);
         for (b, r) in memo.refs.iter_mut().enumerate() {
