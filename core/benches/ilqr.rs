@@ -5,17 +5,59 @@
 //! re-solve at every step even once the plan reaches the goal;
 //! `ILQR_SCENES` = comma list of `none`, `wall`, `wall-behind` (wall scene, only goals
 //! in the wall's shadow: behind it and below its top); default `none,wall`).
+//!
+//! Besides the per-trajectory figures, per scenario: the latency of one MPC step (median,
+//! 95th percentile and max over all steps of all goals, and the same over the steps that
+//! re-solved), of the first solve, the mean time of one iLQR iteration, and the share of
+//! the solver's time in linearisation / backward pass / line search (forward) / shifts,
+//! with the linearisation's CPU time split into dynamics Jacobians and constraint rows.
+//! `fp` is a hash of the applied trajectory's bits (exact speed changes keep it).
 
 use craneplan::collision::CollisionChecker;
 use craneplan::model::Model;
 use craneplan::planners::goals::GoalSampler;
-use craneplan::planners::ilqr::{MpcSettings, plan_mpc};
+use craneplan::planners::ilqr::{IlqrProfile, MpcSettings, plan_mpc};
 use craneplan::planners::validation::validate;
 use craneplan::scene::{Obstacles, Scene};
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// FNV-1a over the bits of the applied trajectory (positions, velocities, controls).
+fn fingerprint(t: &craneplan::planners::Trajectory) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |x: f64| {
+        h ^= x.to_bits();
+        h = h.wrapping_mul(0x100000001b3);
+    };
+    for (q, qd) in t.q.iter().zip(&t.qd) {
+        q.iter().chain(qd.iter()).for_each(|&x| eat(x));
+    }
+    for u in t.u.iter().flatten() {
+        u.iter().for_each(|&x| eat(x));
+    }
+    h
+}
+
+/// The `p`-quantile (nearest rank) of `v`, sorted in place.
+fn quantile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] }
+}
+
+fn add(total: &mut IlqrProfile, p: &IlqrProfile) {
+    total.iterations += p.iterations;
+    total.linearizations += p.linearizations;
+    total.stages_linearized += p.stages_linearized;
+    total.linearize_s += p.linearize_s;
+    total.dynamics_cpu_s += p.dynamics_cpu_s;
+    total.constraints_cpu_s += p.constraints_cpu_s;
+    total.backward_s += p.backward_s;
+    total.forward_s += p.forward_s;
+    total.forward_rollouts += p.forward_rollouts;
+    total.shift_s += p.shift_s;
 }
 
 fn main() {
@@ -49,6 +91,10 @@ fn main() {
         let mut checker = CollisionChecker::new(&model, &scene);
         let (mut ok, mut free, mut within) = (0, 0, 0);
         let (mut times, mut errors, mut steps) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut step_lat, mut resolve_lat, mut init_lat, mut per_iter) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut total = IlqrProfile::default();
+        let mut solver_s = 0.0;
         let (mut worst_v, mut worst_a, mut worst_p, mut worst_clear) =
             (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
         for i in 0..goals {
@@ -71,12 +117,23 @@ fn main() {
                 }
             };
             let r = plan_mpc(&model, &scene, &goal, &settings);
+            let p = &r.profile;
+            add(&mut total, p);
+            solver_s += r.compute_time_s;
+            step_lat.extend_from_slice(&r.step_latency_s);
+            init_lat.push(r.initial_solve_s);
+            per_iter.push(p.per_iteration_s());
+            // Steps that re-solved: the iterations beyond the first solve's.
+            let resolves = r.iterations - r.initial_solve.iterations;
+            let mut lat = r.step_latency_s.clone();
+            lat.sort_by(|a, b| b.total_cmp(a));
+            resolve_lat.extend_from_slice(&lat[..resolves.min(lat.len())]);
             let v = validate(&model, &mut checker, &r.trajectory, &goal);
             let limits_ok = v.max_velocity_ratio <= 1.0
                 && v.max_acceleration_ratio <= 1.0 + 1e-12
                 && v.max_position_violation == 0.0;
             println!(
-                "{name} {i:2}: {} lift {} steps {:3} iters {:4} init {}({}) {:.3} s gripper {:.4} m energy {:.1e} v {:.3} a {:.3} p {:.1e} clear {:.3} free {}",
+                "{name} {i:2}: {} lift {} steps {:3} iters {:4} init {}({}) {:.3} s gripper {:.4} m energy {:.1e} v {:.3} a {:.3} p {:.1e} clear {:.3} free {} fp {:016x}",
                 if r.success { "ok  " } else { "FAIL" },
                 r.used_lift_guess,
                 r.steps,
@@ -90,7 +147,8 @@ fn main() {
                 v.max_acceleration_ratio,
                 v.max_position_violation,
                 v.min_clearance,
-                v.collision_free
+                v.collision_free,
+                fingerprint(&r.trajectory)
             );
             if !r.success {
                 println!(
@@ -99,6 +157,13 @@ fn main() {
                     r.trajectory.q.last().unwrap().as_slice()
                 );
             }
+            println!(
+                "   first solve {:.1} ms, {:.2} ms/iteration, step latency median {:.3} max {:.3} ms",
+                1e3 * r.initial_solve_s,
+                1e3 * p.per_iteration_s(),
+                1e3 * quantile(&mut r.step_latency_s.clone(), 0.5),
+                1e3 * r.step_latency_s.iter().fold(0.0f64, |m, &v| m.max(v))
+            );
             ok += r.success as usize;
             free += v.collision_free as usize;
             within += limits_ok as usize;
@@ -121,6 +186,41 @@ fn main() {
             worst_a,
             worst_p,
             worst_clear
+        );
+        let t = &total;
+        let pct = |x: f64| 100.0 * x / solver_s;
+        let cpu = t.dynamics_cpu_s + t.constraints_cpu_s;
+        println!(
+            "LATENCY {name}: MPC step median {:.3} ms, p95 {:.3} ms, max {:.3} ms ({} steps); \
+             re-solving steps (longest {} per goal) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
+             iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts and {:.2} linearisations per iteration)",
+            1e3 * quantile(&mut step_lat, 0.5),
+            1e3 * quantile(&mut step_lat, 0.95),
+            1e3 * quantile(&mut step_lat, 1.0),
+            step_lat.len(),
+            "as many as re-solve iterations",
+            1e3 * quantile(&mut resolve_lat, 0.5),
+            1e3 * quantile(&mut resolve_lat, 1.0),
+            1e3 * quantile(&mut init_lat, 0.5),
+            1e3 * quantile(&mut init_lat, 1.0),
+            1e3 * quantile(&mut per_iter, 0.5),
+            t.iterations,
+            t.forward_rollouts as f64 / t.iterations as f64,
+            t.linearizations as f64 / t.iterations as f64,
+        );
+        println!(
+            "SHARES {name} (of the MPC's wall time): linearisation {:.1} % (CPU: dynamics {:.0} %, constraint rows {:.0} %), \
+             backward {:.1} %, forward/line search {:.1} %, shift {:.1} %, rest (plant, goal checks, guess) {:.1} %; \
+             per stage: dynamics Jacobians {:.1} µs, constraint rows {:.1} µs (CPU)",
+            pct(t.linearize_s),
+            100.0 * t.dynamics_cpu_s / cpu,
+            100.0 * t.constraints_cpu_s / cpu,
+            pct(t.backward_s),
+            pct(t.forward_s),
+            pct(t.shift_s),
+            100.0 - pct(t.total_s()),
+            1e6 * t.dynamics_cpu_s / (t.linearizations * settings.ilqr.horizon) as f64,
+            1e6 * t.constraints_cpu_s / (t.linearizations * (settings.ilqr.horizon + 1)) as f64,
         );
     }
 }

@@ -11,18 +11,26 @@
 //! * outer loop: `λ ← max(0, λ + μ c)`, `μ ← min(φ μ, μ_max)`, until the largest violation
 //!   is below the tolerance.
 
+//!
+//! The passes live in submodules: [`stages`] (linearisation of the horizon on all cores),
+//! [`backward`] (stage expansions and the Riccati recursion), [`forward`] (line search).
+
+mod backward;
+mod forward;
+mod stages;
+
 use super::constraints::{ConstraintRow, ConstraintSettings, Constraints};
-use super::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
+use super::profile::IlqrProfile;
+use super::{ControlMatrix, StateMatrix, linearize};
 use crate::dynamics::{NX, State, state_at_rest, step};
 use crate::kinematics::hanging_configuration;
 use crate::model::{ActuatedVector, Data, Model, NA};
 use crate::planners::{StopKind, StopReason};
 use crate::scene::Scene;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
+use stages::Worker;
+use web_time::Instant;
 
-const NZ: usize = NX + NA;
-type ZVector = SVector<f64, NZ>;
-type ZMatrix = SMatrix<f64, NZ, NZ>;
 type Gain = SMatrix<f64, NA, NX>;
 
 /// Diagonal cost weights.
@@ -150,7 +158,8 @@ pub struct AlIlqr<'m> {
     pub weights: CostWeights,
     constraints: Constraints,
     data: Data,
-    dual: LinearizeScratch,
+    /// Per-thread scratch of the horizon's linearisation.
+    workers: Vec<Worker>,
     goal: State,
     /// States x_0..x_N of the current iterate.
     pub xs: Vec<State>,
@@ -158,8 +167,10 @@ pub struct AlIlqr<'m> {
     pub us: Vec<ActuatedVector>,
     lambda: Vec<Vec<f64>>,
     mu: Vec<Vec<f64>>,
+    /// `∂x_{k+1}/∂x_k`, `∂x_{k+1}/∂u_k` for k < N (entry N unused).
     a: Vec<StateMatrix>,
     b: Vec<ControlMatrix>,
+    /// Constraint rows with gradients of stages 0..=N along the iterate.
     rows: Vec<Vec<ConstraintRow>>,
     gains: Vec<Gain>,
     ff: Vec<ActuatedVector>,
@@ -167,6 +178,8 @@ pub struct AlIlqr<'m> {
     cand_x: Vec<State>,
     cand_u: Vec<ActuatedVector>,
     scratch_rows: Vec<ConstraintRow>,
+    /// Time per phase since the solver was made.
+    pub profile: IlqrProfile,
 }
 
 impl<'m> AlIlqr<'m> {
@@ -174,13 +187,14 @@ impl<'m> AlIlqr<'m> {
     /// equilibrium (`x_d` of Table 4.3).
     pub fn new(model: &'m Model, scene: &Scene, goal_qa: &ActuatedVector, settings: IlqrSettings) -> Self {
         let goal = state_at_rest(&hanging_configuration(model, goal_qa));
+        let constraints = Constraints::new(model, scene, settings.constraints);
         AlIlqr {
             model,
             settings,
             weights: CostWeights::table_4_3(),
-            constraints: Constraints::new(model, scene, settings.constraints),
+            workers: stages::workers(model, &constraints),
+            constraints,
             data: Data::new(model),
-            dual: LinearizeScratch::new(model),
             goal,
             xs: Vec::new(),
             us: Vec::new(),
@@ -195,6 +209,7 @@ impl<'m> AlIlqr<'m> {
             cand_x: Vec::new(),
             cand_u: Vec::new(),
             scratch_rows: Vec::new(),
+            profile: IlqrProfile::default(),
         }
     }
 
@@ -223,12 +238,22 @@ impl<'m> AlIlqr<'m> {
     /// control is set to zero. Where `x0` equals the predicted `x_1` (an exact model),
     /// the shifted trajectory is the old one and only the new last stages are linearised.
     pub fn shift(&mut self, x0: &State) {
+        let t0 = Instant::now();
         let n = self.settings.horizon;
         self.us.rotate_left(1);
         self.us[n - 1] = ActuatedVector::zeros();
-        let predicted: Vec<State> = self.xs[1..].to_vec();
-        self.xs = rollout(self.model, &mut self.data, x0, &self.us);
-        let same = predicted[..n].iter().zip(&self.xs[..n]).all(|(p, x)| (p - x).amax() <= 1e-12);
+        // The plant applied u_0 unchanged (bit for bit the predicted x_1): the rollout of
+        // the shifted controls is the old one from x_1 on, so only its new last state is
+        // computed. Otherwise roll out and compare with the prediction.
+        let same = if bits_equal(x0, &self.xs[1]) {
+            self.xs.rotate_left(1);
+            self.xs[n] = step(self.model, &mut self.data, &self.xs[n - 1], &self.us[n - 1]);
+            true
+        } else {
+            let predicted: Vec<State> = self.xs[1..].to_vec();
+            self.xs = rollout(self.model, &mut self.data, x0, &self.us);
+            predicted[..n].iter().zip(&self.xs[..n]).all(|(p, x)| (p - x).amax() <= 1e-12)
+        };
         let nc = Constraints::num_control();
         // Multipliers: stage k ← stage k+1; stage 0 keeps only the control part.
         self.lambda.rotate_left(1);
@@ -238,24 +263,25 @@ impl<'m> AlIlqr<'m> {
         self.mu[0].drain(..l0 - nc);
         // New stage N-1 (old terminal, state rows only) gets control rows; new stage N
         // starts like the old terminal stage.
-        // (After the rotation the old terminal stage sits at n − 1.)
-        let terminal_lambda = self.lambda[n - 1].clone();
-        let terminal_mu = self.mu[n - 1].clone();
-        self.lambda[n - 1] = terminal_lambda.clone();
-        self.lambda[n - 1].extend(std::iter::repeat_n(0.0, nc));
-        self.mu[n - 1] = terminal_mu.clone();
-        self.mu[n - 1].extend(std::iter::repeat_n(self.settings.penalty_initial, nc));
-        self.lambda[n] = vec![0.0; terminal_lambda.len()];
-        self.mu[n] = terminal_mu;
+        // (After the rotation the old terminal stage sits at n − 1, the old stage 0 at n.)
+        let [.., before, last] = &mut self.lambda[..] else { unreachable!("horizon ≥ 1") };
+        last.clear();
+        last.resize(before.len(), 0.0);
+        before.extend(std::iter::repeat_n(0.0, nc));
+        let [.., before, last] = &mut self.mu[..] else { unreachable!("horizon ≥ 1") };
+        last.clear();
+        last.extend_from_slice(before);
+        before.extend(std::iter::repeat_n(self.settings.penalty_initial, nc));
         if same {
             self.a.rotate_left(1);
             self.b.rotate_left(1);
             self.rows.rotate_left(1);
-            let (_, a, b) = linearize(self.model, &mut self.dual, &self.xs[n - 1], &self.us[n - 1]);
+            let w = &mut self.workers[0];
+            let (_, a, b) = linearize(self.model, &mut w.scratch, &self.xs[n - 1], &self.us[n - 1]);
             self.a[n - 1] = a;
             self.b[n - 1] = b;
+            self.profile.stages_linearized += 1;
             for k in [0, n - 1, n] {
-                let mut r = std::mem::take(&mut self.rows[k]);
                 self.constraints.stage(
                     self.model,
                     k,
@@ -264,11 +290,12 @@ impl<'m> AlIlqr<'m> {
                     self.us.get(k).unwrap_or(&ActuatedVector::zeros()),
                     true,
                     &self.lambda[k],
-                    &mut r,
+                    &mut self.rows[k],
                 );
-                self.rows[k] = r;
             }
+            self.profile.shift_s += t0.elapsed().as_secs_f64();
         } else {
+            self.profile.shift_s += t0.elapsed().as_secs_f64();
             self.linearize_all();
         }
         self.rho = self.settings.regularization_initial;
@@ -432,201 +459,11 @@ impl<'m> AlIlqr<'m> {
             }
         }
     }
+}
 
-    /// Jacobians of the dynamics and constraint rows with gradients along the iterate.
-    fn linearize_all(&mut self) {
-        let n = self.settings.horizon;
-        let zero = ActuatedVector::zeros();
-        let (xs, us, lambda) = (&self.xs, &self.us, &self.lambda);
-        let model = self.model;
-        let stage = |scratch: &mut LinearizeScratch, c: &mut Constraints, k: usize| {
-            let u = us.get(k).unwrap_or(&zero);
-            let jac = (k < n).then(|| {
-                let (_, a, b) = linearize(model, scratch, &xs[k], u);
-                (a, b)
-            });
-            let mut rows = Vec::new();
-            c.stage(model, k, n, &xs[k], u, true, lambda.get(k).map_or(&[][..], |l| &l[..]), &mut rows);
-            (jac, rows)
-        };
-        #[cfg(feature = "parallel")]
-        let out: Vec<_> = {
-            use rayon::prelude::*;
-            let constraints = &self.constraints;
-            (0..n + 1)
-                .into_par_iter()
-                .with_min_len(8)
-                .map_init(
-                    || (LinearizeScratch::new(model), constraints.clone()),
-                    |(scratch, c), k| stage(scratch, c, k),
-                )
-                .collect()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let out: Vec<_> = {
-            let (scratch, c) = (&mut self.dual, &mut self.constraints);
-            (0..n + 1).map(|k| stage(scratch, c, k)).collect()
-        };
-        self.a.clear();
-        self.b.clear();
-        self.rows.clear();
-        for (jac, rows) in out {
-            if let Some((a, b)) = jac {
-                self.a.push(a);
-                self.b.push(b);
-            }
-            self.rows.push(rows);
-        }
-    }
-
-    /// Gradient and Gauss–Newton Hessian of stage k's AL cost with respect to z = [x; u].
-    fn stage_expansion(&self, k: usize) -> (ZVector, ZMatrix) {
-        let n = self.settings.horizon;
-        let e = self.xs[k] - self.goal;
-        let mut g = ZVector::zeros();
-        let mut h = ZMatrix::zeros();
-        let wx = if k == n { &self.weights.terminal } else { &self.weights.state };
-        for i in 0..NX {
-            g[i] = wx[i] * e[i];
-            h[(i, i)] = wx[i];
-        }
-        if k < n {
-            for i in 0..NA {
-                g[NX + i] = self.weights.control[i] * self.us[k][i];
-                h[(NX + i, NX + i)] = self.weights.control[i];
-            }
-        }
-        let (lam, mu) = (&self.lambda[k], &self.mu[k]);
-        for (i, r) in self.rows[k].iter().enumerate() {
-            let c = r.value;
-            let active = c > 0.0 || lam[i] > 0.0;
-            let im = if active { mu[i] } else { 0.0 };
-            let w = lam[i] + im * c;
-            for (p, cp) in r.entries() {
-                g[p] += w * cp;
-                if im > 0.0 {
-                    for (q, cq) in r.entries() {
-                        h[(p, q)] += im * cp * cq;
-                    }
-                }
-            }
-        }
-        (g, h)
-    }
-
-    /// Backward pass; on success fills gains and returns the expected decrease terms.
-    fn backward(&mut self) -> Option<(f64, f64)> {
-        let n = self.settings.horizon;
-        self.gains.resize(n, Gain::zeros());
-        self.ff.resize(n, ActuatedVector::zeros());
-        let (gn, hn) = self.stage_expansion(n);
-        let mut vx: State = gn.fixed_rows::<NX>(0).into_owned();
-        let mut vxx: StateMatrix = hn.fixed_view::<NX, NX>(0, 0).into_owned();
-        let (mut dv1, mut dv2) = (0.0, 0.0);
-        for k in (0..n).rev() {
-            let (g, h) = self.stage_expansion(k);
-            let (a, b) = (&self.a[k], &self.b[k]);
-            let vxx_a = vxx * a;
-            let vxx_b = vxx * b;
-            let qx = g.fixed_rows::<NX>(0) + a.transpose() * vx;
-            let qu = g.fixed_rows::<NA>(NX) + b.transpose() * vx;
-            let qxx = h.fixed_view::<NX, NX>(0, 0) + a.transpose() * vxx_a;
-            let quu = h.fixed_view::<NA, NA>(NX, NX) + b.transpose() * vxx_b;
-            let qux = h.fixed_view::<NA, NX>(NX, 0) + b.transpose() * vxx_a;
-            let quu_reg = quu + SMatrix::<f64, NA, NA>::identity() * self.rho;
-            let chol = quu_reg.cholesky()?;
-            let kk = -chol.solve(&qux);
-            let d = -chol.solve(&qu);
-            dv1 += d.dot(&qu);
-            dv2 += 0.5 * d.dot(&(quu * d));
-            vx = qx + kk.transpose() * (quu * d) + kk.transpose() * qu + qux.transpose() * d;
-            let vxx_new = qxx + kk.transpose() * quu * kk + kk.transpose() * qux + qux.transpose() * kk;
-            vxx = 0.5 * (vxx_new + vxx_new.transpose());
-            self.gains[k] = kk;
-            self.ff[k] = d;
-        }
-        Some((dv1, dv2))
-    }
-
-    /// One iLQR iteration: backward pass (raising ρ until Q_uu + ρI is positive definite),
-    /// backtracking forward pass, and on acceptance relinearisation.
-    fn iterate(&mut self) -> Step {
-        let s = self.settings;
-        let n = s.horizon;
-        let (dv1, dv2) = loop {
-            match self.backward() {
-                Some(dv) => break dv,
-                None => {
-                    self.rho *= s.regularization_factor;
-                    if self.rho > s.regularization_max {
-                        self.rho = s.regularization_max;
-                        return Step::Failed;
-                    }
-                }
-            }
-        };
-        let old = self.al_cost_current();
-        let mut alpha = 1.0;
-        for _ in 0..s.line_search_steps {
-            let expected = -(alpha * dv1 + alpha * alpha * dv2);
-            let new = self.forward(alpha);
-            if new.is_finite() && new < old && (old - new) >= s.armijo * expected.max(0.0) {
-                std::mem::swap(&mut self.xs, &mut self.cand_x);
-                std::mem::swap(&mut self.us, &mut self.cand_u);
-                let max_step = self.ff.iter().fold(0.0f64, |m, d| m.max(d.amax())) * alpha;
-                self.linearize_all();
-                let new = self.al_cost_current();
-                self.rho = (self.rho / s.regularization_factor).max(s.regularization_min);
-                return Step::Accepted { old, new, max_step };
-            }
-            alpha *= 0.5;
-        }
-        let _ = n;
-        self.rho *= s.regularization_factor;
-        if self.rho > s.regularization_max {
-            self.rho = s.regularization_max;
-            return Step::Failed;
-        }
-        Step::Rejected
-    }
-
-    /// Roll out `u = ū + α d + K (x − x̄)` into the candidate buffers; returns its AL cost.
-    fn forward(&mut self, alpha: f64) -> f64 {
-        let n = self.settings.horizon;
-        self.cand_x.resize(n + 1, State::zeros());
-        self.cand_u.resize(n, ActuatedVector::zeros());
-        self.cand_x[0] = self.xs[0];
-        let mut total = 0.0;
-        let mut rows = std::mem::take(&mut self.scratch_rows);
-        let nc = self.constraints.num_collision();
-        for k in 0..=n {
-            let x = self.cand_x[k];
-            if k < n {
-                let u = self.us[k] + self.ff[k] * alpha + self.gains[k] * (x - self.xs[k]);
-                self.cand_u[k] = u;
-                self.cand_x[k + 1] = step(self.model, &mut self.data, &x, &u);
-            }
-            let u = self.cand_u.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
-            self.constraints.stage(self.model, k, n, &x, &u, false, &self.lambda[k], &mut rows);
-            if k > 0 {
-                // Tunnelling guard: a step that pushes a body deep into an obstacle it
-                // was not already inside is rejected (the penetration normal of a thin
-                // obstacle would then point through it, not back out).
-                let guard = self.settings.max_penetration_increase;
-                for (new, old) in rows[..nc].iter().zip(&self.rows[k][..nc]) {
-                    if new.value > guard && new.value > old.value.max(0.0) + guard {
-                        total = f64::INFINITY;
-                    }
-                }
-            }
-            total += self.stage_cost(k, &x, &u) + self.al_terms(k, &rows);
-            if !total.is_finite() {
-                break;
-            }
-        }
-        self.scratch_rows = rows;
-        total
-    }
+/// Are `a` and `b` the same bit for bit (so that everything computed from them is)?
+fn bits_equal(a: &State, b: &State) -> bool {
+    a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// States of the rollout of `us` from `x0` (length `us.len() + 1`).

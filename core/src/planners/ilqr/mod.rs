@@ -8,11 +8,13 @@
 //! * [`al_ilqr`]: the solver (ALTRO-style dual/penalty updates).
 //! * [`guess`]: the lift–swing–lower initial control guess (over the stake walls).
 //! * [`mpc`]: the receding-horizon driver that produces the expert trajectory.
+//! * [`profile`]: where a solve's time goes (linearisation, backward, forward, shift).
 
 pub mod al_ilqr;
 pub mod constraints;
 pub mod guess;
 pub mod mpc;
+pub mod profile;
 pub use mpc::{
     GoalCheck, GoalDistance, GoalTolerance, MpcReport, MpcSettings, plan_mpc, plan_mpc_from, plan_mpc_warm,
     plan_mpc_with,
@@ -20,9 +22,11 @@ pub use mpc::{
 
 pub use al_ilqr::{AlIlqr, CostWeights, IlqrSettings, SolveReport};
 pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};
+pub use profile::IlqrProfile;
 
 use crate::dynamics::{
-    NX, State, crba, integrate, non_actuated_acceleration, non_actuated_after_fk, split_state,
+    NX, State, VelocityTangents, crba, integrate, non_actuated_acceleration,
+    non_actuated_velocity_jacobian_after_fk, split_state,
 };
 use crate::kinematics::forward_kinematics;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NA, NON_ACTUATED, NQ};
@@ -39,11 +43,16 @@ pub type ControlMatrix = SMatrix<f64, NX, NA>;
 pub struct LinearizeScratch {
     dual: Data<Dual64>,
     data: Data,
+    tangents: VelocityTangents,
 }
 
 impl LinearizeScratch {
     pub fn new(model: &Model) -> Self {
-        LinearizeScratch { dual: Data::new(model), data: Data::new(model) }
+        LinearizeScratch {
+            dual: Data::new(model),
+            data: Data::new(model),
+            tangents: VelocityTangents::new(model),
+        }
     }
 }
 
@@ -51,11 +60,14 @@ impl LinearizeScratch {
 ///
 /// The step is `q⁺ = q + q̇ Ts + ½ q̈ Ts²`, `q̇⁺ = q̇ + q̈ Ts` with `q̈_a = u`, so only the two
 /// rows of `q̈_na` (4.9) need derivatives:
-/// * with respect to the state, by forward-mode dual numbers, one `Dual64` pass per
-///   direction: q2..q7 through kinematics and dynamics, q̇1..q̇7 through the dynamics on
-///   one set of placements. The dynamics do not depend on q1 because the slewing axis is
-///   vertical, parallel to gravity (the finite-difference test checks that column too).
-///   Scalar duals: a 13-wide `DualSVec64` pass measured twice as slow.
+/// * with respect to the positions, by forward-mode dual numbers, one `Dual64` pass per
+///   direction q2..q7 through kinematics and dynamics. The dynamics do not depend on q1
+///   because the slewing axis is vertical, parallel to gravity (the finite-difference
+///   test checks that column too). Scalar duals: a 13-wide `DualSVec64` pass measured
+///   twice as slow.
+/// * with respect to the velocities, in one `f64` pass on one set of placements
+///   ([`non_actuated_velocity_jacobian_after_fk`]: at fixed placements the recursion is
+///   bilinear in the velocities, and `D_na` does not depend on them).
 /// * with respect to `u`, analytically: (4.9) is affine in `u`, `∂q̈_na/∂u = −D_na⁻¹ D_na,a`
 ///   with the blocks of the mass matrix (CRBA).
 pub fn linearize(
@@ -81,14 +93,10 @@ pub fn linearize(
         dna[(0, j)] = out[0].eps;
         dna[(1, j)] = out[1].eps;
     }
-    forward_kinematics(model, &mut scratch.dual, &constant(&q));
-    let mut na = [0.0; 2];
-    for j in 0..NQ {
-        let out = non_actuated_after_fk(model, &mut scratch.dual, &seeded(&qd, j), &uv);
-        dna[(0, NQ + j)] = out[0].eps;
-        dna[(1, NQ + j)] = out[1].eps;
-        na = [out[0].re, out[1].re];
-    }
+    forward_kinematics(model, &mut scratch.data, &q);
+    let (na, dv) =
+        non_actuated_velocity_jacobian_after_fk(model, &mut scratch.data, &mut scratch.tangents, &qd, u);
+    dna.fixed_view_mut::<2, NQ>(0, NQ).copy_from(&dv);
     let m = crba(model, &mut scratch.data, &q);
 
     let ts = model.sampling_time;

@@ -12,6 +12,7 @@
 
 use super::al_ilqr::{AlIlqr, IlqrSettings, SolveReport};
 use super::guess::lift_swing_guess;
+use super::profile::IlqrProfile;
 use crate::dynamics::{State, grapple_energy, split_state, state_at_rest, step};
 use crate::kinematics::{forward_kinematics, gripper_position, hanging_configuration};
 use crate::model::{ActuatedVector, Data, Model, NA};
@@ -79,6 +80,17 @@ impl GoalCheck {
         forward_kinematics(model, data, &q);
         let gripper = (gripper_position(model, data) - self.goal_gripper).norm();
         GoalDistance { position, velocity, energy, gripper }
+    }
+
+    /// `tolerance.holds(&self.measure(model, data, x))`, with the joint measures first:
+    /// the grapple energy and the gripper position are only computed for a state within
+    /// the joint tolerances.
+    pub fn reached(&self, model: &Model, data: &mut Data, x: &State, tolerance: &GoalTolerance) -> bool {
+        let (q, qd) = split_state(x);
+        if (q - self.goal_q).amax() > tolerance.position || qd.amax() > tolerance.velocity {
+            return false;
+        }
+        tolerance.holds(&self.measure(model, data, x))
     }
 }
 
@@ -159,6 +171,13 @@ pub struct MpcReport {
     pub stop: StopReason,
     /// The applied trajectory (samples every `model.sampling_time`, with controls).
     pub trajectory: Trajectory,
+    /// Wall time of the first solve (with its retry from the other guess), s.
+    pub initial_solve_s: f64,
+    /// Wall time of each applied MPC step (re-solve if any, plant step, shift, goal
+    /// check), s; one entry per step.
+    pub step_latency_s: Vec<f64>,
+    /// Where the solver's time went over the whole run.
+    pub profile: IlqrProfile,
 }
 
 /// Run the MPC from the model's start configuration (at rest) to `goal_qa`.
@@ -263,6 +282,8 @@ fn plan_mpc_guessed(
         }
     }
 
+    let initial_solve_s = t0.elapsed().as_secs_f64();
+    let mut step_latency_s = Vec::with_capacity(settings.step_cap);
     let mut x = *x0;
     let (q, qd) = split_state(&x);
     let (mut qs, mut qds, mut us) = (vec![q], vec![qd], Vec::new());
@@ -276,7 +297,7 @@ fn plan_mpc_guessed(
         settings.stop_resolving_at_goal
             && solver.max_violation() <= settings.ilqr.constraint_tolerance
             && solver.xs.iter().enumerate().any(|(k, xk)| {
-                reached(measure(data, xk))
+                goal.reached(model, data, xk, &tol)
                     && solver.us[..k.min(n)]
                         .iter()
                         .all(|u| (0..NA).all(|i| u[i].abs() <= model.limits.acceleration[i]))
@@ -291,6 +312,7 @@ fn plan_mpc_guessed(
             break;
         }
         control.report(steps as f64 / settings.step_cap as f64);
+        let t_step = Instant::now();
         if steps > 0 && !plan_done && steps % settings.resolve_every.max(1) == 0 {
             let r = solver.solve_with(settings.resolve_iterations, 1);
             iterations += r.iterations;
@@ -319,6 +341,7 @@ fn plan_mpc_guessed(
         steps += 1;
         solver.shift(&x);
         m = measure(&mut data, &x);
+        step_latency_s.push(t_step.elapsed().as_secs_f64());
     }
     let success = reached(m);
     let stop = if cancelled {
@@ -348,5 +371,8 @@ fn plan_mpc_guessed(
         max_control_ratio,
         stop,
         trajectory: Trajectory { dt: model.sampling_time, q: qs, qd: qds, u: Some(us) },
+        initial_solve_s,
+        step_latency_s,
+        profile: solver.profile,
     }
 }

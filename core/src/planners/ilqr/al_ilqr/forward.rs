@@ -1,0 +1,96 @@
+//! One AL-iLQR iteration: backward pass with regularisation, backtracking line search over
+//! candidate rollouts (with the tunnelling guard), relinearisation of an accepted iterate.
+
+use super::{AlIlqr, Step};
+use crate::dynamics::{State, step};
+use crate::model::ActuatedVector;
+use web_time::Instant;
+
+impl AlIlqr<'_> {
+    /// One iLQR iteration: backward pass (raising ρ until Q_uu + ρI is positive definite),
+    /// backtracking forward pass, and on acceptance relinearisation.
+    pub(super) fn iterate(&mut self) -> Step {
+        let s = self.settings;
+        self.profile.iterations += 1;
+        let t0 = Instant::now();
+        let backward = loop {
+            match self.backward() {
+                Some(dv) => break Some(dv),
+                None => {
+                    self.rho *= s.regularization_factor;
+                    if self.rho > s.regularization_max {
+                        self.rho = s.regularization_max;
+                        break None;
+                    }
+                }
+            }
+        };
+        self.profile.backward_s += t0.elapsed().as_secs_f64();
+        let Some((dv1, dv2)) = backward else { return Step::Failed };
+        let t0 = Instant::now();
+        let old = self.al_cost_current();
+        self.profile.forward_s += t0.elapsed().as_secs_f64();
+        let mut alpha = 1.0;
+        for _ in 0..s.line_search_steps {
+            let expected = -(alpha * dv1 + alpha * alpha * dv2);
+            let t0 = Instant::now();
+            let new = self.forward(alpha);
+            self.profile.forward_s += t0.elapsed().as_secs_f64();
+            self.profile.forward_rollouts += 1;
+            if new.is_finite() && new < old && (old - new) >= s.armijo * expected.max(0.0) {
+                std::mem::swap(&mut self.xs, &mut self.cand_x);
+                std::mem::swap(&mut self.us, &mut self.cand_u);
+                let max_step = self.ff.iter().fold(0.0f64, |m, d| m.max(d.amax())) * alpha;
+                self.linearize_all();
+                let new = self.al_cost_current();
+                self.rho = (self.rho / s.regularization_factor).max(s.regularization_min);
+                return Step::Accepted { old, new, max_step };
+            }
+            alpha *= 0.5;
+        }
+        self.rho *= s.regularization_factor;
+        if self.rho > s.regularization_max {
+            self.rho = s.regularization_max;
+            return Step::Failed;
+        }
+        Step::Rejected
+    }
+
+    /// Roll out `u = ū + α d + K (x − x̄)` into the candidate buffers; returns its AL cost.
+    fn forward(&mut self, alpha: f64) -> f64 {
+        let n = self.settings.horizon;
+        self.cand_x.resize(n + 1, State::zeros());
+        self.cand_u.resize(n, ActuatedVector::zeros());
+        self.cand_x[0] = self.xs[0];
+        let mut total = 0.0;
+        let mut rows = std::mem::take(&mut self.scratch_rows);
+        let nc = self.constraints.num_collision();
+        for k in 0..=n {
+            let x = self.cand_x[k];
+            if k < n {
+                let u = self.us[k] + self.ff[k] * alpha + self.gains[k] * (x - self.xs[k]);
+                self.cand_u[k] = u;
+                self.cand_x[k + 1] = step(self.model, &mut self.data, &x, &u);
+            }
+            let u = self.cand_u.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
+            self.constraints.stage(self.model, k, n, &x, &u, false, &self.lambda[k], &mut rows);
+            if k > 0 {
+                // Tunnelling guard: a step that pushes a body deep into an obstacle it
+                // was not already inside is rejected (the penetration normal of a thin
+                // obstacle would then point through it, not back out).
+                let guard = self.settings.max_penetration_increase;
+                for (new, old) in rows[..nc].iter().zip(&self.rows[k][..nc]) {
+                    if new.value > guard && new.value > old.value.max(0.0) + guard {
+                        total = f64::INFINITY;
+                    }
+                }
+            }
+            total += self.stage_cost(k, &x, &u) + self.al_terms(k, &rows);
+            if !total.is_finite() {
+                break;
+            }
+        }
+        self.scratch_rows = rows;
+        total
+    }
+}

@@ -1,0 +1,110 @@
+//! Linearisation of the whole horizon: dynamics Jacobians `A_k`, `B_k` and constraint rows
+//! with gradients of every stage, written in place into the solver's buffers (no
+//! allocation once their capacity is there), on all cores with one persistent scratch per
+//! thread. The stages are independent, so the result does not depend on the split.
+
+use super::AlIlqr;
+use crate::dynamics::State;
+use crate::model::{ActuatedVector, Model};
+use crate::planners::ilqr::constraints::{ConstraintRow, Constraints};
+use crate::planners::ilqr::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
+use web_time::Instant;
+
+/// One thread's scratch for stage linearisations, with the CPU time it spent.
+#[derive(Debug)]
+pub(super) struct Worker {
+    pub(super) scratch: LinearizeScratch,
+    constraints: Constraints,
+    dynamics_s: f64,
+    constraints_s: f64,
+}
+
+/// One worker per thread of the pool (one without the `parallel` feature).
+pub(super) fn workers(model: &Model, constraints: &Constraints) -> Vec<Worker> {
+    #[cfg(feature = "parallel")]
+    let threads = rayon::current_num_threads().max(1);
+    #[cfg(not(feature = "parallel"))]
+    let threads = 1;
+    (0..threads)
+        .map(|_| Worker {
+            scratch: LinearizeScratch::new(model),
+            constraints: constraints.clone(),
+            dynamics_s: 0.0,
+            constraints_s: 0.0,
+        })
+        .collect()
+}
+
+/// The iterate a linearisation reads.
+struct Iterate<'a> {
+    model: &'a Model,
+    n: usize,
+    xs: &'a [State],
+    us: &'a [ActuatedVector],
+    lambda: &'a [Vec<f64>],
+}
+
+impl Worker {
+    /// Stages `first..first + rows.len()`: Jacobians (stages < N) and constraint rows.
+    fn run(
+        &mut self,
+        it: &Iterate,
+        first: usize,
+        a: &mut [StateMatrix],
+        b: &mut [ControlMatrix],
+        rows: &mut [Vec<ConstraintRow>],
+    ) {
+        let zero = ActuatedVector::zeros();
+        for (i, rows) in rows.iter_mut().enumerate() {
+            let k = first + i;
+            let u = it.us.get(k).unwrap_or(&zero);
+            let t0 = Instant::now();
+            if k < it.n {
+                let (_, ak, bk) = linearize(it.model, &mut self.scratch, &it.xs[k], u);
+                a[i] = ak;
+                b[i] = bk;
+            }
+            let t1 = Instant::now();
+            let lambda = it.lambda.get(k).map_or(&[][..], |l| &l[..]);
+            self.constraints.stage(it.model, k, it.n, &it.xs[k], u, true, lambda, rows);
+            self.dynamics_s += (t1 - t0).as_secs_f64();
+            self.constraints_s += t1.elapsed().as_secs_f64();
+        }
+    }
+}
+
+impl AlIlqr<'_> {
+    /// Jacobians of the dynamics and constraint rows with gradients along the iterate.
+    pub(super) fn linearize_all(&mut self) {
+        let t0 = Instant::now();
+        let n = self.settings.horizon;
+        let stages = n + 1;
+        self.a.resize(stages, StateMatrix::identity());
+        self.b.resize(stages, ControlMatrix::zeros());
+        self.rows.resize_with(stages, Vec::new);
+        let it = Iterate { model: self.model, n, xs: &self.xs, us: &self.us, lambda: &self.lambda };
+        let chunk = stages.div_ceil(self.workers.len());
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            self.a
+                .par_chunks_mut(chunk)
+                .zip(self.b.par_chunks_mut(chunk))
+                .zip(self.rows.par_chunks_mut(chunk))
+                .zip(self.workers.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((a, b), rows), w))| w.run(&it, c * chunk, a, b, rows));
+        }
+        #[cfg(not(feature = "parallel"))]
+        {
+            let w = &mut self.workers[0];
+            w.run(&it, 0, &mut self.a, &mut self.b, &mut self.rows);
+        }
+        let p = &mut self.profile;
+        p.linearizations += 1;
+        p.stages_linearized += n;
+        p.linearize_s += t0.elapsed().as_secs_f64();
+        p.dynamics_cpu_s = self.workers.iter().map(|w| w.dynamics_s).sum();
+        p.constraints_cpu_s = self.workers.iter().map(|w| w.constraints_s).sum();
+    }
+}
