@@ -52,7 +52,7 @@ mod underactuated;
 pub use crba::{crba, mass_matrix_and_bias};
 pub use energy::{GrappleEnergy, grapple_energy};
 pub use rnea::{bias, gravity, rnea};
-pub use tangent::{VelocityJacobian, VelocityTangents, non_actuated_velocity_jacobian_after_fk};
+pub use tangent::{StateJacobian, StateTangents, non_actuated_jacobian_after_fk};
 pub use underactuated::{
     NNA, NX, NonActuatedVector, State, continuous_acceleration, friction, integrate, join_state,
     non_actuated_acceleration, non_actuated_after_fk, split_state, state_at_rest, step,

@@ -2,7 +2,8 @@
 //! (4.10) with (4.9), with the inequality constraints (4.11)–(4.14), run as MPC.
 //!
 //! * [`linearize`]: exact Jacobians `A = ∂x⁺/∂x`, `B = ∂x⁺/∂u` of [`crate::dynamics::step`]
-//!   (one vector-dual pass for the state, the mass matrix for the controls).
+//!   (one tangent pass of the Newton–Euler recursion for the state, the mass matrix for
+//!   the controls).
 //! * [`constraints`]: collision, state and control limits as rows `c ≤ 0` with sparse
 //!   gradients.
 //! * [`al_ilqr`]: the solver (ALTRO-style dual/penalty updates).
@@ -25,13 +26,11 @@ pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};
 pub use profile::IlqrProfile;
 
 use crate::dynamics::{
-    NX, State, VelocityTangents, crba, integrate, non_actuated_acceleration,
-    non_actuated_velocity_jacobian_after_fk, split_state,
+    NX, State, StateTangents, crba, integrate, non_actuated_jacobian_after_fk, split_state,
 };
 use crate::kinematics::forward_kinematics;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NA, NON_ACTUATED, NQ};
 use nalgebra::SMatrix;
-use num_dual::Dual64;
 
 /// `∂x⁺/∂x`, 14 × 14.
 pub type StateMatrix = SMatrix<f64, NX, NX>;
@@ -41,18 +40,13 @@ pub type ControlMatrix = SMatrix<f64, NX, NA>;
 /// Reusable scratch of [`linearize`].
 #[derive(Debug)]
 pub struct LinearizeScratch {
-    dual: Data<Dual64>,
     data: Data,
-    tangents: VelocityTangents,
+    tangents: StateTangents,
 }
 
 impl LinearizeScratch {
     pub fn new(model: &Model) -> Self {
-        LinearizeScratch {
-            dual: Data::new(model),
-            data: Data::new(model),
-            tangents: VelocityTangents::new(model),
-        }
+        LinearizeScratch { data: Data::new(model), tangents: StateTangents::new(model) }
     }
 }
 
@@ -60,14 +54,11 @@ impl LinearizeScratch {
 ///
 /// The step is `q⁺ = q + q̇ Ts + ½ q̈ Ts²`, `q̇⁺ = q̇ + q̈ Ts` with `q̈_a = u`, so only the two
 /// rows of `q̈_na` (4.9) need derivatives:
-/// * with respect to the positions, by forward-mode dual numbers, one `Dual64` pass per
-///   direction q2..q7 through kinematics and dynamics. The dynamics do not depend on q1
-///   because the slewing axis is vertical, parallel to gravity (the finite-difference
-///   test checks that column too). Scalar duals: a 13-wide `DualSVec64` pass measured
-///   twice as slow.
-/// * with respect to the velocities, in one `f64` pass on one set of placements
-///   ([`non_actuated_velocity_jacobian_after_fk`]: at fixed placements the recursion is
-///   bilinear in the velocities, and `D_na` does not depend on them).
+/// * with respect to the state, by forward-mode differentiation of the Newton–Euler
+///   recursion on `f64`, all 13 directions in one pass on one set of placements
+///   ([`non_actuated_jacobian_after_fk`]; the dynamics do not depend on q1 because the
+///   slewing axis is vertical, parallel to gravity — the finite-difference test checks
+///   that column too);
 /// * with respect to `u`, analytically: (4.9) is affine in `u`, `∂q̈_na/∂u = −D_na⁻¹ D_na,a`
 ///   with the blocks of the mass matrix (CRBA).
 pub fn linearize(
@@ -77,26 +68,10 @@ pub fn linearize(
     u: &ActuatedVector,
 ) -> (State, StateMatrix, ControlMatrix) {
     let (q, qd) = split_state(x);
-    let uv = u.map(Dual64::from);
-    // ∂q̈_na/∂x_j for j = 1..14 (column 0, q1, stays zero): positions through the whole
-    // chain, velocities on one set of placements (forward kinematics does not see q̇).
-    let mut dna = SMatrix::<f64, 2, NX>::zeros();
-    let constant = |v: &JointVector| v.map(Dual64::from);
-    let seeded = |v: &JointVector, j: usize| {
-        let mut d = constant(v);
-        d[j].eps = 1.0;
-        d
-    };
-    let qdv = constant(&qd);
-    for j in 1..NQ {
-        let out = non_actuated_acceleration(model, &mut scratch.dual, &seeded(&q, j), &qdv, &uv);
-        dna[(0, j)] = out[0].eps;
-        dna[(1, j)] = out[1].eps;
-    }
+    // ∂q̈_na/∂x (column 0, q1, stays zero) in one tangent pass on one set of placements.
     forward_kinematics(model, &mut scratch.data, &q);
-    let (na, dv) =
-        non_actuated_velocity_jacobian_after_fk(model, &mut scratch.data, &mut scratch.tangents, &qd, u);
-    dna.fixed_view_mut::<2, NQ>(0, NQ).copy_from(&dv);
+    let (na, dna) =
+        non_actuated_jacobian_after_fk(model, &mut scratch.data, &mut scratch.tangents, &q, &qd, u);
     let m = crba(model, &mut scratch.data, &q);
 
     let ts = model.sampling_time;
