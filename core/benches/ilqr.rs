@@ -47,6 +47,17 @@ fn quantile(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] }
 }
 
+/// CPU time of all threads of this process so far, s (Linux `schedstat`; NaN elsewhere):
+/// a figure that other jobs on the machine disturb much less than the wall time.
+fn process_cpu_s() -> f64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else { return f64::NAN };
+    dir.flatten()
+        .filter_map(|t| std::fs::read_to_string(t.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .sum::<f64>()
+        * 1e-9
+}
+
 fn add(total: &mut IlqrProfile, p: &IlqrProfile) {
     total.iterations += p.iterations;
     total.linearizations += p.linearizations;
@@ -94,6 +105,7 @@ fn main() {
         let (mut step_lat, mut resolve_lat, mut init_lat, mut per_iter) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut total = IlqrProfile::default();
+        let mut cpu = Vec::new();
         let mut solver_s = 0.0;
         let (mut worst_v, mut worst_a, mut worst_p, mut worst_clear) =
             (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
@@ -116,7 +128,9 @@ fn main() {
                     break g;
                 }
             };
+            let cpu0 = process_cpu_s();
             let r = plan_mpc(&model, &scene, &goal, &settings);
+            cpu.push(process_cpu_s() - cpu0);
             let p = &r.profile;
             add(&mut total, p);
             solver_s += r.compute_time_s;
@@ -189,7 +203,12 @@ fn main() {
         );
         let t = &total;
         let pct = |x: f64| 100.0 * x / solver_s;
-        let cpu = t.dynamics_cpu_s + t.constraints_cpu_s;
+        let lin_cpu = t.dynamics_cpu_s + t.constraints_cpu_s;
+        println!(
+            "CPU {name}: median {:.1} ms, max {:.1} ms per trajectory (all threads)",
+            1e3 * quantile(&mut cpu, 0.5),
+            1e3 * quantile(&mut cpu, 1.0)
+        );
         println!(
             "LATENCY {name}: MPC step median {:.3} ms, p95 {:.3} ms, max {:.3} ms ({} steps); \
              re-solving steps (longest {} per goal) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
@@ -213,8 +232,8 @@ fn main() {
              backward {:.1} %, forward/line search {:.1} %, shift {:.1} %, rest (plant, goal checks, guess) {:.1} %; \
              per stage: dynamics Jacobians {:.1} µs, constraint rows {:.1} µs (CPU)",
             pct(t.linearize_s),
-            100.0 * t.dynamics_cpu_s / cpu,
-            100.0 * t.constraints_cpu_s / cpu,
+            100.0 * t.dynamics_cpu_s / lin_cpu,
+            100.0 * t.constraints_cpu_s / lin_cpu,
             pct(t.backward_s),
             pct(t.forward_s),
             pct(t.shift_s),

@@ -36,7 +36,7 @@ pub fn mass_matrix_and_bias<T: Real>(
 }
 
 /// CRBA on placements already in `data`. Uses `data.composite` and `data.force` as scratch.
-pub(super) fn crba_after_fk<T: Real>(model: &Model, data: &mut Data<T>) -> MassMatrix<T> {
+pub fn crba_after_fk<T: Real>(model: &Model, data: &mut Data<T>) -> MassMatrix<T> {
     check_data(model, data);
     let n = model.bodies.len();
     for (i, body) in model.bodies.iter().enumerate() {

@@ -21,7 +21,7 @@ use super::underactuated::{NNA, NX, NonActuatedVector};
 use super::{
     check_data, first_non_actuated_body, lift_inertia, motion_subspace, multiplier, parent_placement,
 };
-use crate::kinematics::forward_kinematics;
+use crate::kinematics::{joint_value, local_placement};
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NON_ACTUATED, NQ};
 use crate::spatial::{Force, Motion};
 use nalgebra::{Matrix2, SMatrix};
@@ -50,6 +50,9 @@ pub struct StateTangents {
     /// Coordinates that move a body inside the grapple's subtree below its root: the
     /// only position directions along which `D_na` changes.
     block_coords: Vec<usize>,
+    /// Per lane, the first body its coordinate moves: the bodies before it (topological
+    /// order) do not depend on that coordinate, their tangents in the lane are zero.
+    lane_start: [usize; LANES],
 }
 
 impl StateTangents {
@@ -60,7 +63,12 @@ impl StateTangents {
         block_coords.sort_unstable();
         block_coords.dedup();
         block_coords.retain(|&c| c != 0);
+        let lane_start = std::array::from_fn(|l| {
+            let (j, _) = lane(l);
+            model.bodies.iter().position(|b| b.coord == j).unwrap_or(n)
+        });
         StateTangents {
+            lane_start,
             velocity: vec![[Motion::zero(); LANES]; n],
             acceleration: vec![[Motion::zero(); LANES]; n],
             force: vec![[Force::zero(); LANES]; n],
@@ -106,6 +114,12 @@ pub fn non_actuated_jacobian_after_fk(
         let inertia = lift_inertia::<f64>(&body.inertia);
         let momentum = inertia.mul_motion(&v);
         for l in 0..LANES {
+            if i < t.lane_start[l] {
+                t.velocity[i][l] = Motion::zero();
+                t.acceleration[i][l] = Motion::zero();
+                t.force[i][l] = Force::zero();
+                continue;
+            }
             let (j, position) = lane(l);
             let (mut dv, mut da) = match body.parent {
                 Some(p) => (x.act_inv_motion(&t.velocity[p][l]), x.act_inv_motion(&t.acceleration[p][l])),
@@ -142,6 +156,8 @@ pub fn non_actuated_jacobian_after_fk(
         let m = multiplier::<f64>(body);
         let f = data.force[i];
         tau[body.coord] += s.dot(&f) * m;
+        // (No lane skipping here: a subtree's force depends on the coordinates of all its
+        // bodies, also of those after `lane_start`.)
         for l in 0..LANES {
             dtau[(body.coord, l)] += s.dot(&t.force[i][l]) * m;
         }
@@ -187,11 +203,15 @@ pub fn non_actuated_jacobian_after_fk(
     (na, jac)
 }
 
-/// `∂D_na/∂q_j` by one dual-number pass of kinematics and the CRBA block.
+/// `∂D_na/∂q_j` by one dual-number pass of the CRBA block; it reads only the parent
+/// placements of the bodies below the grapple's root, so only those are computed.
 fn block_derivative(model: &Model, dual: &mut Data<Dual64>, q: &JointVector, j: usize) -> Matrix2<f64> {
     let mut qj = q.map(Dual64::from);
     qj[j].eps = 1.0;
-    forward_kinematics(model, dual, &qj);
+    let first = first_non_actuated_body(model).unwrap_or(0);
+    for (i, body) in model.bodies.iter().enumerate().skip(first + 1) {
+        dual.parent_m_body[i] = local_placement(body, joint_value(body, &qj));
+    }
     non_actuated_block_after_fk(model, dual).map(|x| x.eps)
 }
 
@@ -199,6 +219,7 @@ fn block_derivative(model: &Model, dual: &mut Data<Dual64>, q: &JointVector, j: 
 mod tests {
     use super::*;
     use crate::dynamics::{non_actuated_acceleration, non_actuated_after_fk};
+    use crate::kinematics::forward_kinematics;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

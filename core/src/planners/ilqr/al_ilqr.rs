@@ -159,7 +159,7 @@ pub struct AlIlqr<'m> {
     constraints: Constraints,
     data: Data,
     /// Per-thread scratch of the horizon's linearisation.
-    workers: Vec<Worker>,
+    workers: Vec<std::sync::Mutex<Worker>>,
     goal: State,
     /// States x_0..x_N of the current iterate.
     pub xs: Vec<State>,
@@ -276,7 +276,7 @@ impl<'m> AlIlqr<'m> {
             self.a.rotate_left(1);
             self.b.rotate_left(1);
             self.rows.rotate_left(1);
-            let w = &mut self.workers[0];
+            let w = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
             let (_, a, b) = linearize(self.model, &mut w.scratch, &self.xs[n - 1], &self.us[n - 1]);
             self.a[n - 1] = a;
             self.b[n - 1] = b;

@@ -26,7 +26,7 @@ pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};
 pub use profile::IlqrProfile;
 
 use crate::dynamics::{
-    NX, State, StateTangents, crba, integrate, non_actuated_jacobian_after_fk, split_state,
+    NX, State, StateTangents, crba_after_fk, integrate, non_actuated_jacobian_after_fk, split_state,
 };
 use crate::kinematics::forward_kinematics;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NA, NON_ACTUATED, NQ};
@@ -72,7 +72,7 @@ pub fn linearize(
     forward_kinematics(model, &mut scratch.data, &q);
     let (na, dna) =
         non_actuated_jacobian_after_fk(model, &mut scratch.data, &mut scratch.tangents, &q, &qd, u);
-    let m = crba(model, &mut scratch.data, &q);
+    let m = crba_after_fk(model, &mut scratch.data);
 
     let ts = model.sampling_time;
     let half = 0.5 * ts * ts;

@@ -1,13 +1,19 @@
 //! Linearisation of the whole horizon: dynamics Jacobians `A_k`, `B_k` and constraint rows
 //! with gradients of every stage, written in place into the solver's buffers (no
 //! allocation once their capacity is there), on all cores with one persistent scratch per
-//! thread. The stages are independent, so the result does not depend on the split.
+//! thread. The stages go out in blocks of [`BLOCK`] that idle threads steal, so a thread
+//! the machine does not schedule holds up at most one block. The stages are independent,
+//! so the result does not depend on the split.
+
+/// Stages per parallel task.
+const BLOCK: usize = 8;
 
 use super::AlIlqr;
 use crate::dynamics::State;
 use crate::model::{ActuatedVector, Model};
 use crate::planners::ilqr::constraints::{ConstraintRow, Constraints};
 use crate::planners::ilqr::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
+use std::sync::Mutex;
 use web_time::Instant;
 
 /// One thread's scratch for stage linearisations, with the CPU time it spent.
@@ -20,17 +26,19 @@ pub(super) struct Worker {
 }
 
 /// One worker per thread of the pool (one without the `parallel` feature).
-pub(super) fn workers(model: &Model, constraints: &Constraints) -> Vec<Worker> {
+pub(super) fn workers(model: &Model, constraints: &Constraints) -> Vec<Mutex<Worker>> {
     #[cfg(feature = "parallel")]
     let threads = rayon::current_num_threads().max(1);
     #[cfg(not(feature = "parallel"))]
     let threads = 1;
     (0..threads)
-        .map(|_| Worker {
-            scratch: LinearizeScratch::new(model),
-            constraints: constraints.clone(),
-            dynamics_s: 0.0,
-            constraints_s: 0.0,
+        .map(|_| {
+            Mutex::new(Worker {
+                scratch: LinearizeScratch::new(model),
+                constraints: constraints.clone(),
+                dynamics_s: 0.0,
+                constraints_s: 0.0,
+            })
         })
         .collect()
 }
@@ -83,28 +91,38 @@ impl AlIlqr<'_> {
         self.b.resize(stages, ControlMatrix::zeros());
         self.rows.resize_with(stages, Vec::new);
         let it = Iterate { model: self.model, n, xs: &self.xs, us: &self.us, lambda: &self.lambda };
-        let chunk = stages.div_ceil(self.workers.len());
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
+            let workers = &self.workers;
             self.a
-                .par_chunks_mut(chunk)
-                .zip(self.b.par_chunks_mut(chunk))
-                .zip(self.rows.par_chunks_mut(chunk))
-                .zip(self.workers.par_iter_mut())
+                .par_chunks_mut(BLOCK)
+                .zip(self.b.par_chunks_mut(BLOCK))
+                .zip(self.rows.par_chunks_mut(BLOCK))
                 .enumerate()
-                .for_each(|(c, (((a, b), rows), w))| w.run(&it, c * chunk, a, b, rows));
+                .for_each(|(c, ((a, b), rows))| {
+                    // One worker per pool thread: the lock is never contended.
+                    let slot = rayon::current_thread_index().unwrap_or(0) % workers.len();
+                    let mut w = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
+                    w.run(&it, c * BLOCK, a, b, rows);
+                });
         }
         #[cfg(not(feature = "parallel"))]
         {
-            let w = &mut self.workers[0];
+            let w = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
             w.run(&it, 0, &mut self.a, &mut self.b, &mut self.rows);
+        }
+        let (mut dynamics, mut constraints) = (0.0, 0.0);
+        for w in &mut self.workers {
+            let w = w.get_mut().unwrap_or_else(|e| e.into_inner());
+            dynamics += w.dynamics_s;
+            constraints += w.constraints_s;
         }
         let p = &mut self.profile;
         p.linearizations += 1;
         p.stages_linearized += n;
         p.linearize_s += t0.elapsed().as_secs_f64();
-        p.dynamics_cpu_s = self.workers.iter().map(|w| w.dynamics_s).sum();
-        p.constraints_cpu_s = self.workers.iter().map(|w| w.constraints_s).sum();
+        p.dynamics_cpu_s = dynamics;
+        p.constraints_cpu_s = constraints;
     }
 }
