@@ -211,13 +211,12 @@ fn main() {
         );
         println!(
             "LATENCY {name}: MPC step median {:.3} ms, p95 {:.3} ms, max {:.3} ms ({} steps); \
-             re-solving steps (longest {} per goal) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
+             re-solving steps (per goal the longest, as many as its re-solve iterations) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
              iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts and {:.2} linearisations per iteration)",
             1e3 * quantile(&mut step_lat, 0.5),
             1e3 * quantile(&mut step_lat, 0.95),
             1e3 * quantile(&mut step_lat, 1.0),
             step_lat.len(),
-            "as many as re-solve iterations",
             1e3 * quantile(&mut resolve_lat, 0.5),
             1e3 * quantile(&mut resolve_lat, 1.0),
             1e3 * quantile(&mut init_lat, 0.5),

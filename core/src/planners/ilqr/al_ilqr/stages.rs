@@ -5,9 +5,6 @@
 //! the machine does not schedule holds up at most one block. The stages are independent,
 //! so the result does not depend on the split.
 
-/// Stages per parallel task.
-const BLOCK: usize = 8;
-
 use super::AlIlqr;
 use crate::dynamics::State;
 use crate::model::{ActuatedVector, Model};
@@ -15,6 +12,10 @@ use crate::planners::ilqr::constraints::{ConstraintRow, Constraints};
 use crate::planners::ilqr::{ControlMatrix, LinearizeScratch, StateMatrix, linearize};
 use std::sync::Mutex;
 use web_time::Instant;
+
+/// Stages per parallel task.
+#[cfg(feature = "parallel")]
+const BLOCK: usize = 8;
 
 /// One thread's scratch for stage linearisations, with the CPU time it spent.
 #[derive(Debug)]
