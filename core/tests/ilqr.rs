@@ -271,3 +271,51 @@ fn mpc_reaches_goal_behind_the_wall_without_collision() {
     assert!(v.max_velocity_ratio <= 1.0 && v.max_acceleration_ratio <= 1.0 + 1e-12, "{v:?}");
     assert_eq!(v.max_position_violation, 0.0);
 }
+
+/// After a shift to exactly the predicted state the solver's states are the rollout of the
+/// shifted controls (the reuse of the old rollout is exact), and the profile counts the
+/// solve's iterations.
+#[test]
+fn shift_to_the_prediction_equals_a_fresh_rollout() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let x0 = start_state(&model);
+    let mut s = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
+    s.initialize(&x0, lift_swing_guess(&model, &x0, &goal, 80));
+    let r = s.solve_with(4, 2);
+    assert_eq!(s.profile.iterations, r.iterations);
+    assert!(s.profile.linearizations >= 1 && s.profile.linearize_s > 0.0);
+    for _ in 0..3 {
+        let x1 = s.xs[1];
+        s.shift(&x1);
+        let mut data = Data::new(&model);
+        let fresh = craneplan::planners::ilqr::al_ilqr::rollout(&model, &mut data, &x1, &s.us);
+        assert_eq!(s.xs, fresh);
+        assert_eq!(s.us[79], ActuatedVector::zeros());
+    }
+}
+
+/// `GoalCheck::reached` (joint tolerances first) agrees with `GoalTolerance::holds` of
+/// the full measure, on states around the goal.
+#[test]
+fn goal_check_shortcut_agrees_with_the_full_measure() {
+    use craneplan::planners::ilqr::{GoalCheck, GoalTolerance};
+    let model = Model::default_crane();
+    let goal = GoalSampler::new(&model, &Scene::truck_only(), 4).sample().unwrap();
+    let check = GoalCheck::new(&model, &goal);
+    let tol = GoalTolerance::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut data = Data::new(&model);
+    let (mut yes, mut no) = (0, 0);
+    for _ in 0..400 {
+        let scale = [0.002, 0.01, 0.05][rng.random_range(0..3)];
+        let q = check.goal_q + JointVector::from_fn(|_, _| rng.random_range(-1.0..1.0) * scale);
+        let qd = JointVector::from_fn(|_, _| rng.random_range(-1.0..1.0) * scale);
+        let x = join_state(&q, &qd);
+        let want = tol.holds(&check.measure(&model, &mut data, &x));
+        assert_eq!(check.reached(&model, &mut data, &x, &tol), want, "x {x:?}");
+        if want { yes += 1 } else { no += 1 }
+    }
+    assert!(yes > 10 && no > 10, "reached {yes}, not {no}");
+}

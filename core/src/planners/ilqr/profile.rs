@@ -38,7 +38,8 @@ impl IlqrProfile {
     }
 
     /// Mean wall time of one iLQR iteration (backward pass, line search and the
-    /// linearisation of the accepted iterate), s; NaN without iterations.
+    /// linearisation of the accepted iterate; the linearisations of the initialisations
+    /// are counted in too), s; NaN without iterations.
     pub fn per_iteration_s(&self) -> f64 {
         (self.linearize_s + self.backward_s + self.forward_s) / self.iterations as f64
     }
