@@ -1,7 +1,12 @@
 //! Hybrid planners against their cold experts, and swing-aware VP-STO against plain
 //! VP-STO, on the same goals in the same run.
 //!
-//! `cargo run --release -p craneplan --example hybrid_bench -- <none|wall|trees> <count> [seed] [vpsto|ilqr|both]`
+//! `cargo run --release -p craneplan --example hybrid_bench -- <none|wall|trees> <count> [seed] [vpsto|ilqr|both|LIST]`
+//!
+//! LIST: planners separated by commas (`vpsto,vpsto-hybrid`; `vpsto-swing` is swing-aware
+//! VP-STO). The environment variable `HYBRIDS` may hold a JSON list of
+//! [`craneplan::planning::HybridSettings`] (missing fields: defaults): every hybrid of the
+//! list then runs once per entry, named `<hybrid>#<i>`, all against the same cold runs.
 //!
 //! Problem `k` is problem `k` of a data-set spec with the given seed (trees: a new layout
 //! every 10 goals). Per planner: median compute time, median duration, dense and
@@ -13,7 +18,7 @@ use craneplan::eval::stats::median;
 use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::model::Model;
 use craneplan::planners::RunControl;
-use craneplan::planning::{NetworkChoice, PlanDetails, Planner, PlannerSettings, plan};
+use craneplan::planning::{HybridSettings, NetworkChoice, PlanDetails, Planner, PlannerSettings, plan};
 
 #[derive(Default)]
 struct Tally {
@@ -35,12 +40,24 @@ fn main() {
     let model = Model::default_crane();
     let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
     spec.per_layout = 10;
-    let mut planners = Vec::new();
-    if which != "ilqr" {
-        planners.extend(["vpsto", "vpsto-swing", "vpsto-hybrid"]);
+    let mut base: Vec<&str> = Vec::new();
+    match which {
+        "vpsto" => base.extend(["vpsto", "vpsto-swing", "vpsto-hybrid"]),
+        "ilqr" => base.extend(["ilqr", "oc-hybrid"]),
+        "both" => base.extend(["vpsto", "vpsto-swing", "vpsto-hybrid", "ilqr", "oc-hybrid"]),
+        list => base.extend(list.split(',')),
     }
-    if which != "vpsto" {
-        planners.extend(["ilqr", "oc-hybrid"]);
+    let configs: Vec<HybridSettings> = match std::env::var("HYBRIDS") {
+        Ok(json) => serde_json::from_str(&json).expect("HYBRIDS: a JSON list of hybrid settings"),
+        Err(_) => vec![HybridSettings::default()],
+    };
+    let mut planners: Vec<String> = Vec::new();
+    for p in base {
+        if p.ends_with("-hybrid") && configs.len() > 1 {
+            planners.extend((0..configs.len()).map(|i| format!("{p}#{i}")));
+        } else {
+            planners.push(p.to_string());
+        }
     }
     let mut tallies: Vec<Tally> = planners.iter().map(|_| Tally::default()).collect();
     let mut ratios: Vec<(Vec<f64>, Vec<f64>)> = planners.iter().map(|_| (Vec::new(), Vec::new())).collect();
@@ -56,7 +73,10 @@ fn main() {
         let mut row: Vec<Option<(f64, f64)>> = vec![None; planners.len()];
         for (i, name) in planners.iter().enumerate() {
             let mut settings = PlannerSettings::seeded(spec.expert_seed(k));
-            let planner = match *name {
+            let (kind_name, config) =
+                name.split_once('#').map_or((name.as_str(), 0), |(n, i)| (n, i.parse().unwrap()));
+            settings.hybrid = configs[config];
+            let planner = match kind_name {
                 "vpsto-swing" => {
                     settings.vpsto.swing_aware = true;
                     Planner::Vpsto
@@ -74,8 +94,10 @@ fn main() {
             let dense_free = m.validation.collision_free;
             let swing_free = m.swing.as_ref().is_ok_and(|s| s.report.collision_free);
             let (source, gens) = match &o.details {
-                PlanDetails::VpstoHybrid { source, generations, .. } => (format!("{source:?}"), *generations),
-                PlanDetails::OcHybrid { source, iterations, .. } => (format!("{source:?}"), *iterations),
+                PlanDetails::VpstoHybrid { stage, generations, .. } => {
+                    (stage.name().to_string(), *generations)
+                }
+                PlanDetails::OcHybrid { stage, iterations, .. } => (stage.name().to_string(), *iterations),
                 PlanDetails::Vpsto { iterations, .. } | PlanDetails::Ilqr { iterations, .. } => {
                     (String::new(), *iterations)
                 }
@@ -87,7 +109,7 @@ fn main() {
             t.duration.push(o.trajectory.duration());
             t.dense += usize::from(!dense_free);
             t.swing += usize::from(!swing_free);
-            t.fallbacks += usize::from(source == "Fallback");
+            t.fallbacks += usize::from(source == "fallback");
             t.generations.push(gens as f64);
             row[i] = Some((o.compute_time_s, o.trajectory.duration()));
             eprintln!(
@@ -99,10 +121,10 @@ fn main() {
         // Ratios to the cold expert of the same goal.
         for (i, name) in planners.iter().enumerate() {
             let base = if name.starts_with("vpsto") { "vpsto" } else { "ilqr" };
-            if *name == base {
+            if name == base {
                 continue;
             }
-            let j = planners.iter().position(|p| *p == base).unwrap();
+            let Some(j) = planners.iter().position(|p| p == base) else { continue };
             if let (Some(a), Some(b)) = (row[i], row[j]) {
                 ratios[i].0.push(a.0 / b.0);
                 ratios[i].1.push(a.1 / b.1);

@@ -57,6 +57,13 @@ pub struct EvalArgs {
     /// Worker threads for the evaluation (default: all cores).
     #[arg(long)]
     pub(super) threads: Option<usize>,
+    /// Evaluate a hybrid planner (`vpsto-hybrid` on a vpsto test set, `oc-hybrid` on an
+    /// ilqr one) instead of the network alone: every problem planned with the hybrid and
+    /// with the cold expert, one after the other in the same run; the report adds their
+    /// collision rates, compute-time and duration medians and ratios, and where the
+    /// hybrid's results came from.
+    #[arg(long, value_name = "PLANNER", value_parser = super::args::planner_parser())]
+    pub(super) planner: Option<craneplan::planning::Planner>,
     /// Also write a Rerun recording of the example problems (the figures' `--examples`):
     /// one recording per problem, expert and net side by side (`.rrd`, replaced atomically).
     #[arg(long, value_name = "FILE")]
@@ -107,8 +114,32 @@ pub(super) fn evaluate_to_files(ctx: &Globals, args: &EvalArgs) -> Result<Report
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
     }
 
+    let hybrid = match args.planner {
+        None => None,
+        Some(p) if craneplan::eval::cold_expert(p).is_none() => {
+            bail!("--planner {}: not a hybrid (vpsto-hybrid or oc-hybrid)", p.name())
+        }
+        Some(p) if craneplan::eval::cold_expert(p).map(|c| c.name()) != Some(set.spec.expert.name()) => {
+            bail!(
+                "--planner {}: the test set {} was made by {}",
+                p.name(),
+                args.test.display(),
+                set.spec.expert.name()
+            )
+        }
+        Some(p) => Some(p),
+    };
+    if hybrid.is_some() && args.until_goal.is_some() {
+        bail!("--until-goal applies to the control net alone, not to --planner oc-hybrid");
+    }
     let bar = progress_bar(ctx.json, set.problems.len() as u64, "trajectories");
-    let evaluated = evaluate_test_set(model, &set, &net, &source, args.until_goal, &|| bar.inc(1))?;
+    let (evaluated, comparison) = match hybrid {
+        Some(p) => {
+            let (e, c) = craneplan::eval::compare_hybrid(model, &set, p, &net, &source, &|| bar.inc(1))?;
+            (e, Some(c))
+        }
+        None => (evaluate_test_set(model, &set, &net, &source, args.until_goal, &|| bar.inc(1))?, None),
+    };
     bar.finish_and_clear();
     let rerun = if args.rerun_expert > 0 {
         let n = args.rerun_expert.min(set.problems.len());
@@ -121,6 +152,7 @@ pub(super) fn evaluate_to_files(ctx: &Globals, args: &EvalArgs) -> Result<Report
     };
     let metrics: Vec<TrajectoryMetrics> = evaluated.iter().map(|e| e.metrics.clone()).collect();
     let mut report = Report::new(&set, &net, &source, args.until_goal, &crane_name(ctx), metrics, rerun);
+    report.hybrid = comparison;
 
     let dir = &args.report;
     write_atomic(&dir.join("metrics.csv"), report.to_csv().as_bytes())?;
@@ -161,6 +193,25 @@ pub fn eval_command(ctx: &Globals, args: &EvalArgs) -> Result<ExitCode> {
     );
     if let Some(r) = summary.median_relative_duration_free {
         println!("median duration of the collision-free ones: {:.1} % of the expert's", 100.0 * r);
+    }
+    if let Some(h) = &report.hybrid {
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "{} against cold {} on {} problems: collisions {} / {} (as planned / swinging; cold {} / {}), compute {} × and duration {} × the cold expert's (ratios of the medians), {} fallbacks",
+            h.hybrid.planner.name(),
+            h.cold.planner.name(),
+            h.runs,
+            h.hybrid.collisions,
+            h.hybrid.swing_collisions,
+            h.cold.collisions,
+            h.cold.swing_collisions,
+            f(h.compute_ratio_of_medians),
+            f(h.duration_ratio_of_medians),
+            h.stages
+                .iter()
+                .find(|s| s.stage == craneplan::planning::HybridStage::Fallback)
+                .map_or(0, |s| s.count)
+        );
     }
     if policy == craneplan::learning::features::Policy::Control {
         println!(

@@ -241,6 +241,7 @@ fn cell_report(ctx: &Globals, args: &SweepArgs, test: &Path, model: &Path, dir: 
         rerun_expert: 0,
         expert_step_cap: None,
         threads: None,
+        planner: None,
         rerun: None,
     };
     evaluate_to_files(ctx, &eval).with_context(|| format!("sweep cell {}: evaluation", dir.display()))

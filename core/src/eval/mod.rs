@@ -11,9 +11,11 @@
 //! - [`per_problem`]: all metrics of one problem's network trajectory, and their CSV;
 //! - [`summary`]: the summary over a test set (medians, rates with intervals);
 //! - [`study`]: a test set re-planned with a network and measured; the expert re-run;
+//! - [`hybrid`]: a hybrid planner against its cold expert on the same problems;
 //! - [`report`]: the study's result as one value, rendered as Markdown, CSV and JSON.
 
 pub mod collisions;
+pub mod hybrid;
 pub mod metrics;
 pub mod per_problem;
 pub mod report;
@@ -23,6 +25,7 @@ pub mod summary;
 pub mod test_set;
 
 pub use collisions::{CollisionSummary, collision_summary};
+pub use hybrid::{HybridComparison, PlannerTally, StageCount, cold_expert, compare_hybrid};
 pub use metrics::{
     GoalErrors, LimitViolations, collision_rate, goal_errors, limit_violations, relative_duration,
 };

@@ -3,6 +3,7 @@
 //! `summary.json` ([`Report::to_json`], which [`Report::from_json`] reads back). Text
 //! only: writing the files and drawing the figures is the caller's.
 
+use super::hybrid::HybridComparison;
 use super::per_problem::{TrajectoryMetrics, to_csv};
 use super::study::ExpertRerun;
 use super::summary::Summary;
@@ -75,6 +76,10 @@ pub struct Report {
     pub rerun: Option<RecordingFacts>,
     /// Every problem's metrics, in problem order (the rows of `metrics.csv`).
     pub problems: Vec<TrajectoryMetrics>,
+    /// `eval --planner vpsto-hybrid|oc-hybrid`: the hybrid against its cold expert on the
+    /// same problems in the same run (the rows above are then the hybrid's trajectories).
+    #[serde(default)]
+    pub hybrid: Option<HybridComparison>,
 }
 
 impl Report {
@@ -118,6 +123,7 @@ impl Report {
             figures: Vec::new(),
             rerun: None,
             problems: metrics,
+            hybrid: None,
         }
     }
 
@@ -267,6 +273,9 @@ impl Report {
             w,
             "\nNet timings are wall times inside `craneplan eval` while problems run in parallel on all cores (see docs/PERFORMANCE.md for the single-core criterion figures). Rate intervals are Wilson score intervals. Every per-trajectory value is in `metrics.csv`; the numbers above in `summary.json`.\n"
         );
+        if let Some(h) = &self.hybrid {
+            hybrid_section(w, h);
+        }
         let _ = writeln!(w, "## Figures\n");
         for f in &self.figures {
             let _ = writeln!(w, "**{}**\n\n![{}]({})\n", f.caption, f.caption, f.file);
@@ -325,6 +334,90 @@ impl Report {
 }
 
 /// `v × scale` with `digits` decimals, `–` for none.
+/// The hybrid-against-cold-expert table of `report.md`.
+fn hybrid_section(w: &mut String, h: &HybridComparison) {
+    let (a, b) = (&h.hybrid, &h.cold);
+    let _ = writeln!(
+        w,
+        "## {} against cold {} ({} problems, same run, one after the other)\n",
+        a.planner.name(),
+        b.planner.name(),
+        h.runs
+    );
+    let _ = writeln!(w, "| metric | {} | {} |\n|---|---|---|", a.planner.name(), b.planner.name());
+    let rate = |c: usize, i: [f64; 2]| {
+        format!(
+            "{c} of {} ({:.1} %; 95 % interval {})",
+            h.runs,
+            100.0 * c as f64 / h.runs.max(1) as f64,
+            interval(i)
+        )
+    };
+    let _ = writeln!(
+        w,
+        "| collisions, grapple as planned | {} | {} |",
+        rate(a.collisions, a.collision_wilson95),
+        rate(b.collisions, b.collision_wilson95)
+    );
+    let _ = writeln!(
+        w,
+        "| collisions, grapple swinging | {} | {} |",
+        rate(a.swing_collisions, a.swing_collision_wilson95),
+        rate(b.swing_collisions, b.swing_collision_wilson95)
+    );
+    let _ = writeln!(
+        w,
+        "| goal reached | {} | {} |",
+        rate(a.reached, a.reached_wilson95),
+        rate(b.reached, b.reached_wilson95)
+    );
+    let _ = writeln!(
+        w,
+        "| median compute time | {} ms | {} ms |",
+        fmt_opt(a.median_compute_s, 1e3, 2),
+        fmt_opt(b.median_compute_s, 1e3, 2)
+    );
+    let _ = writeln!(
+        w,
+        "| median duration | {} s | {} s |",
+        fmt_opt(a.median_duration_s, 1.0, 3),
+        fmt_opt(b.median_duration_s, 1.0, 3)
+    );
+    let _ = writeln!(
+        w,
+        "\n| ratio hybrid / cold | ratio of the medians | median of the per-problem ratios |\n|---|---|---|"
+    );
+    let _ = writeln!(
+        w,
+        "| compute time | **{}** | {} |",
+        fmt_opt(h.compute_ratio_of_medians, 1.0, 3),
+        fmt_opt(h.median_compute_ratio, 1.0, 3)
+    );
+    let _ = writeln!(
+        w,
+        "| duration | **{}** | {} |",
+        fmt_opt(h.duration_ratio_of_medians, 1.0, 3),
+        fmt_opt(h.median_duration_ratio, 1.0, 3)
+    );
+    let _ = writeln!(
+        w,
+        "\nValidated by the hybrid itself: {}. Median refinement iterations (CMA-ES generations or iLQR iterations): {}.\n",
+        rate(h.validated, h.validated_wilson95),
+        fmt_opt(h.median_refinement_iterations, 1.0, 1)
+    );
+    let _ = writeln!(w, "| result from | runs | median refinement iterations |\n|---|---|---|");
+    for s in &h.stages {
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} |",
+            s.stage.name(),
+            rate(s.count, s.wilson95),
+            fmt_opt(s.median_refinement_iterations, 1.0, 1)
+        );
+    }
+    let _ = writeln!(w);
+}
+
 fn fmt_opt(v: Option<f64>, scale: f64, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{:.*}", digits, v * scale))
 }
@@ -403,6 +496,7 @@ mod tests {
             figures: vec![Figure { file: "paths.png".into(), caption: "Gripper paths".into() }],
             rerun: None,
             problems,
+            hybrid: None,
         }
     }
 

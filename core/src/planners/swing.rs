@@ -39,7 +39,10 @@
 //! joints: 0 for a grapple at rest, whatever its equilibrium offset.
 
 use super::Trajectory;
-use super::validation::{Clearance, MIN_VALIDATION_POINTS, Validation, dense_clearance, validate};
+use super::validation::{
+    Clearance, MIN_VALIDATION_POINTS, Validation, collision_free_dense, dense_clearance,
+    points_collision_free, validate,
+};
 use crate::collision::CollisionChecker;
 use crate::dynamics::{
     GrappleEnergy, NonActuatedVector, State, crba, grapple_energy, join_state, non_actuated_acceleration,
@@ -201,7 +204,8 @@ impl FixedCraneEnergy {
 pub struct SwingReplay {
     pub settings: SwingSettings,
     data: Data,
-    hanging: HangingOffset,
+    /// Built on the first [`Self::replay`] (its swing angles; a table of equilibria).
+    hanging: Option<HangingOffset>,
 }
 
 /// The actuated motion on one sampling interval: start position and velocity (all 7
@@ -234,7 +238,7 @@ impl SwingReplay {
     }
 
     pub fn with_settings(model: &Model, settings: SwingSettings) -> Self {
-        SwingReplay { settings, data: Data::new(model), hanging: HangingOffset::new(model) }
+        SwingReplay { settings, data: Data::new(model), hanging: None }
     }
 
     /// The model [`Self::replay`] uses for `traj`.
@@ -258,51 +262,17 @@ impl SwingReplay {
         let trajectory = self.swing(model, traj)?;
         let passive = self.passive_model(model, traj);
         let validation = validate(model, checker, &trajectory, goal_qa);
+        let (settling, settle_time_s, final_energy) = self.settle(model, &trajectory)?;
 
-        // The settling tail: the crane at rest at the last sample.
-        let (q_end, qd_end) =
-            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
-        let mut qd_rest = qd_end;
-        for &i in &ACTUATED {
-            qd_rest[i] = 0.0;
-        }
-        let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
-        let final_energy = at_end.normalized;
-        // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
-        // (see the module docs), a crane at rest does not.
-        let dt = traj.dt;
-        let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
-        let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
-        let mut settle_time_s = None;
-        let start_energy = energy.normalized(model, &mut self.data, &q_end, &qd_rest);
-        if start_energy < self.settings.settle_energy {
-            settle_time_s = Some(0.0);
-        }
-        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
-        let mut y = passive_state(&q_end, &qd_rest);
-        for k in 1..=cap_steps {
-            if settle_time_s.is_some() {
-                break;
-            }
-            y = self.rk4(model, &rest, &y, dt);
-            if y.iter().any(|v| !v.is_finite()) {
-                return Err(SwingError::Diverged(traj.duration() + k as f64 * dt));
-            }
-            let (q, qd) = rest.at(0.0, &y);
-            tail_q.push(q);
-            tail_qd.push(qd);
-            if energy.normalized(model, &mut self.data, &q, &qd) < self.settings.settle_energy {
-                settle_time_s = Some(k as f64 * dt);
-            }
-        }
-        let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
-
-        // Two points per sample (the crane is at rest, only the grapple moves: a few
-        // centimetres per sample at most) up to a validation's count, every sample always.
-        let tail_points = MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len());
-        let tail: Clearance =
-            dense_clearance(model, checker, &mut self.data, &settling, tail_points, &mut |_, _| {});
-        let hanging = &self.hanging;
+        let tail: Clearance = dense_clearance(
+            model,
+            checker,
+            &mut self.data,
+            &settling,
+            tail_points(&settling),
+            &mut |_, _| {},
+        );
+        let hanging = self.hanging.get_or_insert_with(|| HangingOffset::new(model));
         let max_swing_rad = trajectory
             .q
             .iter()
@@ -319,6 +289,71 @@ impl SwingReplay {
             validation,
         };
         Ok(SwingResult { trajectory, settling, report })
+    }
+
+    /// The settling tail after the swinging motion `trajectory` (see [`SwingResult::settling`]),
+    /// the settling time and the normalised grapple energy at the end of the motion.
+    fn settle(
+        &mut self,
+        model: &Model,
+        trajectory: &Trajectory,
+    ) -> Result<(Trajectory, Option<f64>, f64), SwingError> {
+        // The settling tail: the crane at rest at the last sample.
+        let (q_end, qd_end) =
+            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
+        let mut qd_rest = qd_end;
+        for &i in &ACTUATED {
+            qd_rest[i] = 0.0;
+        }
+        let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
+        let final_energy = at_end.normalized;
+        // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
+        // (see the module docs), a crane at rest does not.
+        let dt = trajectory.dt;
+        let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
+        let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
+        let mut settle_time_s = None;
+        let start_energy = energy.normalized(model, &mut self.data, &q_end, &qd_rest);
+        if start_energy < self.settings.settle_energy {
+            settle_time_s = Some(0.0);
+        }
+        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
+        let mut y = passive_state(&q_end, &qd_rest);
+        for k in 1..=cap_steps {
+            if settle_time_s.is_some() {
+                break;
+            }
+            y = self.rk4(model, &rest, &y, dt);
+            if y.iter().any(|v| !v.is_finite()) {
+                return Err(SwingError::Diverged(trajectory.duration() + k as f64 * dt));
+            }
+            let (q, qd) = rest.at(0.0, &y);
+            tail_q.push(q);
+            tail_qd.push(qd);
+            if energy.normalized(model, &mut self.data, &q, &qd) < self.settings.settle_energy {
+                settle_time_s = Some(k as f64 * dt);
+            }
+        }
+        let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
+        Ok((settling, settle_time_s, final_energy))
+    }
+
+    /// Does [`Self::replay`] find `traj` collision-free (`replay(..).report.collision_free`,
+    /// an error counting as a collision)? The same swinging motion, settling tail and
+    /// checked points, with the boolean collision query instead of signed distances,
+    /// stopping at the first collision and skipping the settling when the motion collides.
+    pub fn collision_free(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        traj: &Trajectory,
+    ) -> bool {
+        let Ok(trajectory) = self.swing(model, traj) else { return false };
+        if !collision_free_dense(model, checker, &trajectory) {
+            return false;
+        }
+        let Ok((settling, _, _)) = self.settle(model, &trajectory) else { return false };
+        points_collision_free(model, checker, &mut self.data, &settling, tail_points(&settling))
     }
 
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
@@ -390,6 +425,13 @@ impl SwingReplay {
         }
         y
     }
+}
+
+/// Points checked on a settling tail: two per sample (the crane is at rest, only the
+/// grapple moves: a few centimetres per sample at most) up to a validation's count, every
+/// sample always.
+fn tail_points(settling: &Trajectory) -> usize {
+    MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len())
 }
 
 fn at_ts(model: &Model, dt: f64) -> bool {

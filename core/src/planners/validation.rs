@@ -72,6 +72,33 @@ pub fn dense_clearance(
     c
 }
 
+/// The collision verdict of [`dense_clearance`] alone: the same `points` times, the
+/// boolean query ([`CollisionChecker::collision_free`]: bounding boxes, then GJK) instead
+/// of every pair's signed distance, stopping at the first collision. Same verdict as
+/// `dense_clearance(..).collision_free`, at a fraction of the cost.
+pub fn points_collision_free(
+    model: &Model,
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+    traj: &Trajectory,
+    points: usize,
+) -> bool {
+    let duration = traj.duration();
+    let n = points.max(1);
+    (0..n).all(|i| {
+        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        checker.collision_free(model, data, &traj.sample(t).0)
+    })
+}
+
+/// The collision verdict of [`validate`] alone (`validate(..).collision_free`, same
+/// points), by [`points_collision_free`]: what a planner that only needs to accept or
+/// reject a plan computes.
+pub fn collision_free_dense(model: &Model, checker: &mut CollisionChecker, traj: &Trajectory) -> bool {
+    let n = MIN_VALIDATION_POINTS.max(traj.len());
+    points_collision_free(model, checker, &mut Data::new(model), traj, n)
+}
+
 /// Check `traj` densely (at least [`MIN_VALIDATION_POINTS`] points, and every sample)
 /// against the scene of `checker` and the limits of `model`; `goal_qa` is the goal.
 pub fn validate(

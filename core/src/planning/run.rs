@@ -2,6 +2,7 @@
 //! dispatch behind data generation, evaluation, the CLI, the workbench, the recorders and
 //! the Python package.
 
+use super::hybrid::{self, HybridSettings, HybridSource, HybridStage};
 use super::{Planner, Problem};
 use crate::collision::CollisionChecker;
 use crate::dynamics::state_at_rest;
@@ -13,7 +14,7 @@ use crate::learning::policy::{ControlPolicy, Horizon, PolicyError, RolloutEnd, V
 use crate::learning::shipped::shipped;
 use crate::model::{ActuatedVector, Model};
 use crate::planners::ilqr::GoalTolerance;
-use crate::planners::ilqr::mpc::{MpcReport, MpcSettings, plan_mpc_warm, plan_mpc_with};
+use crate::planners::ilqr::mpc::{MpcSettings, plan_mpc_with};
 use crate::planners::swing::{SwingError, SwingReplay, SwingResult};
 use crate::planners::validation::{Validation, validate};
 use crate::planners::vpsto::{self, VpstoSettings};
@@ -36,36 +37,6 @@ pub struct PlannerSettings {
     pub control_horizon: Option<Horizon>,
     /// The hybrids (a network's guess refined by its expert).
     pub hybrid: HybridSettings,
-}
-
-/// Settings of the hybrid planners ([`Planner::VpstoHybrid`], [`Planner::OcHybrid`]).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-#[serde(default)]
-pub struct HybridSettings {
-    /// VP-STO hybrid: CMA-ES step size around the net's via-points (whitened
-    /// coordinates; cold VP-STO starts with `vpsto.sigma0` = 0.5).
-    pub sigma: f64,
-    /// VP-STO hybrid: generation budget of the refinement.
-    pub generations: usize,
-    /// Validate with the swing-aware replay as well as the dense check (both hybrids),
-    /// and run the VP-STO fallback swing-aware.
-    pub swing_aware: bool,
-}
-
-impl Default for HybridSettings {
-    fn default() -> Self {
-        HybridSettings { sigma: 0.1, generations: 30, swing_aware: true }
-    }
-}
-
-/// Where a hybrid's result came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum HybridSource {
-    /// The network's guess, refined by the expert (possibly in zero generations).
-    Refined,
-    /// The cold expert, after the refinement failed the validation.
-    Fallback,
 }
 
 impl PlannerSettings {
@@ -196,12 +167,19 @@ pub enum PlanDetails {
         network: NetworkSummary,
         in_training_domain: Option<bool>,
         source: HybridSource,
+        /// Which step produced the result (guess, shortened, repaired, fallback).
+        stage: HybridStage,
         /// The returned plan passed the validation (dense, and swing-aware when asked);
         /// false only when the refinement and the fallback both failed (the better of the
         /// two is returned).
         validated: bool,
-        /// CMA-ES generations of the refinement (0: the net's guess passed as it was).
+        /// CMA-ES generations of the refinement, shortening and repair (0: the net's guess
+        /// was validated as it was).
         generations: usize,
+        /// CMA-ES generations of the shortening search alone.
+        shorten_generations: usize,
+        /// Candidates the refinement validated (dense and swing-aware).
+        validations: usize,
         /// CMA-ES generations of the cold fallback, when it ran.
         fallback_iterations: Option<usize>,
         /// Duration T of the returned spline, s.
@@ -214,9 +192,11 @@ pub enum PlanDetails {
         network: NetworkSummary,
         in_training_domain: Option<bool>,
         source: HybridSource,
+        /// [`HybridStage::Guess`]: the rollout itself; `Repaired`: the warm-started MPC.
+        stage: HybridStage,
         /// As [`PlanDetails::VpstoHybrid`]'s; the goal must also be reached.
         validated: bool,
-        /// iLQR iterations of the warm-started MPC run.
+        /// iLQR iterations of the warm-started MPC run (0 where the rollout passed).
         iterations: usize,
         /// iLQR iterations of the cold fallback, when it ran.
         fallback_iterations: Option<usize>,
@@ -433,156 +413,14 @@ pub fn plan(
                 stop,
             }
         }
-        Planner::VpstoHybrid => vpsto_hybrid(model, problem, settings, network, control)?,
-        Planner::OcHybrid => oc_hybrid(model, problem, settings, network, control)?,
-    })
-}
-
-/// Does a plan pass the dense validation and, with `swing_aware`, the swing-aware replay?
-fn passes(model: &Model, problem: &Problem, traj: &Trajectory, swing_aware: bool) -> (Validation, bool) {
-    let mut checker = CollisionChecker::new(model, &problem.scenario.scene());
-    let v = validate(model, &mut checker, traj, &problem.goal_qa);
-    let swing_ok = !swing_aware
-        || (v.collision_free
-            && SwingReplay::new(model)
-                .replay(model, &mut checker, traj, &problem.goal_qa)
-                .is_ok_and(|r| r.report.collision_free));
-    (v, v.collision_free && swing_ok)
-}
-
-fn vpsto_hybrid(
-    model: &Model,
-    problem: &Problem,
-    settings: &PlannerSettings,
-    network: NetworkChoice,
-    control: &RunControl,
-) -> Result<PlanOutcome, PlanError> {
-    let t0 = web_time::Instant::now();
-    let planner = Planner::VpstoHybrid;
-    let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
-    let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
-    let obstacles = problem.scenario.obstacle_parameters();
-    let (mut policy, network, in_training_domain) = via_point_net(model, planner, problem, network)?;
-    let (_, via, _) = policy.via_points(start_qa, goal_qa, &obstacles).map_err(policy_error)?;
-    let checker = CollisionChecker::new(model, &problem.scenario.scene());
-    let h = settings.hybrid;
-    let s = &settings.vpsto;
-    let r = vpsto::refine_from(
-        model,
-        &checker,
-        start_qa,
-        goal_qa,
-        &via,
-        s,
-        h.sigma,
-        h.generations,
-        h.swing_aware,
-        control,
-    );
-    let ok = |r: &vpsto::VpstoResult| r.validation.collision_free && r.swing_collision_free != Some(false);
-    let generations = r.iterations;
-    let (r, source, fallback_iterations) = if ok(&r) || control.cancelled() {
-        (r, HybridSource::Refined, None)
-    } else {
-        let mut cold = s.clone();
-        cold.swing_aware |= h.swing_aware;
-        let f = vpsto::plan_with(model, &checker, start_qa, goal_qa, &cold, control);
-        let it = Some(f.iterations);
-        // The fallback unless it fails where the refinement did not fail as badly.
-        let rank = |r: &vpsto::VpstoResult| (ok(r), r.validation.collision_free);
-        if rank(&f) >= rank(&r) { (f, HybridSource::Fallback, it) } else { (r, HybridSource::Refined, it) }
-    };
-    let validated = ok(&r);
-    let stop = r.stop.clone();
-    Ok(PlanOutcome {
-        planner,
-        details: PlanDetails::VpstoHybrid {
-            settings: s.clone(),
-            hybrid: h,
-            network,
-            in_training_domain,
-            source,
-            validated,
-            generations,
-            fallback_iterations,
-            duration: r.duration,
-            cost: r.cost,
-        },
-        trajectory: r.trajectory,
-        via_points: Some(r.via_points),
-        validated: Some(r.validation),
-        compute_time_s: t0.elapsed().as_secs_f64(),
-        stop,
-    })
-}
-
-fn oc_hybrid(
-    model: &Model,
-    problem: &Problem,
-    settings: &PlannerSettings,
-    network: NetworkChoice,
-    control: &RunControl,
-) -> Result<PlanOutcome, PlanError> {
-    let t0 = web_time::Instant::now();
-    let planner = Planner::OcHybrid;
-    let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
-    let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
-    let obstacles = problem.scenario.obstacle_parameters();
-    let (mut policy, network, in_training_domain) = control_net(planner, problem, network)?;
-    let x0 = state_at_rest(&hanging_configuration(model, start_qa));
-    let rollout =
-        policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
-    let guess = rollout.trajectory.u.clone().unwrap_or_default();
-    let h = settings.hybrid;
-    let s = &settings.mpc;
-    let scene = problem.scenario.scene();
-    let r = plan_mpc_warm(model, &scene, &x0, goal_qa, s, &guess, control);
-    let check = |r: &MpcReport| {
-        let (v, ok) = passes(model, problem, &r.trajectory, h.swing_aware);
-        (v, ok && r.success)
-    };
-    let (v, ok) = check(&r);
-    let iterations = r.iterations;
-    let (r, v, ok, source, fallback_iterations) = if ok || control.cancelled() {
-        (r, v, ok, HybridSource::Refined, None)
-    } else {
-        let f = plan_mpc_with(model, &scene, &x0, goal_qa, s, control);
-        let (fv, fok) = check(&f);
-        let it = Some(f.iterations);
-        if (fok, fv.collision_free) >= (ok, v.collision_free) {
-            (f, fv, fok, HybridSource::Fallback, it)
-        } else {
-            (r, v, ok, HybridSource::Refined, it)
-        }
-    };
-    Ok(PlanOutcome {
-        planner,
-        details: PlanDetails::OcHybrid {
-            settings: *s,
-            hybrid: h,
-            network,
-            in_training_domain,
-            source,
-            validated: ok,
-            iterations,
-            fallback_iterations,
-            guess_steps: guess.len(),
-            success: r.success,
-            steps: r.steps,
-            gripper_error: r.gripper_error,
-            energy: r.energy,
-        },
-        trajectory: r.trajectory,
-        via_points: None,
-        validated: Some(v),
-        compute_time_s: t0.elapsed().as_secs_f64(),
-        stop: r.stop,
+        Planner::VpstoHybrid => hybrid::vpsto_hybrid(model, problem, settings, network, control)?,
+        Planner::OcHybrid => hybrid::oc_hybrid(model, problem, settings, network, control)?,
     })
 }
 
 /// The via-point policy of `network` for `problem`, its summary for reports and whether
 /// the problem lies in its training region.
-fn via_point_net(
+pub(super) fn via_point_net(
     model: &Model,
     planner: Planner,
     problem: &Problem,
@@ -597,7 +435,7 @@ fn via_point_net(
 }
 
 /// [`via_point_net`] for the control policy.
-fn control_net(
+pub(super) fn control_net(
     planner: Planner,
     problem: &Problem,
     network: NetworkChoice,

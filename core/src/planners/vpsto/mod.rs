@@ -33,6 +33,6 @@ mod space;
 
 pub use crane::{VpstoResult, VpstoSettings, plan, plan_with};
 pub use optimize::{OptimizeResult, optimize, per_candidate};
-pub use refine::refine_from;
+pub use refine::{RefineOptions, RefineStage, Refinement, refine_from};
 pub use rollout::{Rollouts, SegmentSamples};
 pub use space::ViaPointSpace;

@@ -3,21 +3,104 @@
 
 use super::ViaPointSpace;
 use super::crane::{
-    SearchExtras, VpstoResult, VpstoSettings, check_plan, colliding_phases, crane_cost, crane_space, search,
+    SearchExtras, VpstoSettings, colliding_phases, crane_cost, crane_space, is_penalty_free, search,
 };
 use crate::collision::CollisionChecker;
 use crate::model::{ActuatedVector, Data, Model};
-use crate::planners::validation::Validation;
+use crate::planners::swing::SwingReplay;
+use crate::planners::validation::collision_free_dense;
 use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, crane_trajectory};
 
-/// The via-point search started from given via-points (a network's guess): CMA-ES with
-/// mean `via` (the N − 2 free via-points `[q1 q2 q3 q4 q7]`), step size `sigma` (whitened
-/// coordinates) and at most `generations` generations, over the K phases plus those where
-/// the guess collides between them. The guess itself is checked first; the search stops at
-/// the first penalty-free best candidate that passes the dense validation (and, with
-/// `swing_aware`, the swing-aware replay). The result carries the true validation of what
-/// it returns (the guess or the best candidate found): a caller falls back when it fails.
+/// How [`refine_from`] searches from its guess.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineOptions {
+    /// CMA-ES step size around the guess (whitened coordinates), both searches.
+    pub sigma: f64,
+    /// Shortening search: population, generation cap, and its stall test (stop when the
+    /// best cost improved by less than `stall_tolerance` s over `stall_generations`).
+    pub population: usize,
+    pub generations: usize,
+    pub stall_generations: usize,
+    pub stall_tolerance: f64,
+    /// Evaluation phases K of the shortening search's cost (0: `settings.eval_points`).
+    pub eval_points: usize,
+    /// Repair search (stops at the first candidate that passes the validation) when
+    /// neither the shortened plan nor the guess passes; generation cap.
+    pub repair_generations: usize,
+    /// Validate with the swing-aware replay as well as the dense check.
+    pub swing_aware: bool,
+}
+
+/// Which candidate [`refine_from`] returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RefineStage {
+    /// The shortening search's best candidate, validated.
+    Shortened,
+    /// The guess itself, validated (the shortened candidate failed or was not shorter).
+    Guess,
+    /// The repair search's first candidate that passed the validation.
+    Repaired,
+    /// Nothing passed: the repair search's best candidate, with its failing validation.
+    Failed,
+}
+
+/// Result of [`refine_from`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refinement {
+    /// The 8 free via-points `[q1 q2 q3 q4 q7]` of the returned plan.
+    pub via_points: Vec<ActuatedVector>,
+    pub trajectory: Trajectory,
+    /// Duration T, s, and VP-STO's cost of the candidate (T when penalty-free).
+    pub duration: f64,
+    pub cost: f64,
+    /// Why the refinement ended.
+    pub stop: StopReason,
+    /// Wall-clock time, s.
+    pub compute_time_s: f64,
+    /// The collision verdict of the dense validation ([`collision_free_dense`], the same
+    /// as `validate(..).collision_free`) of `trajectory`.
+    pub collision_free: bool,
+    /// The swing-aware replay's verdict ([`SwingReplay::collision_free`]); `None` where
+    /// not asked, `Some(false)` without a replay where the dense check failed.
+    pub swing_collision_free: Option<bool>,
+    pub stage: RefineStage,
+    pub shorten_generations: usize,
+    pub repair_generations: usize,
+    /// Candidates validated (dense check and, when asked, the swing-aware replay).
+    pub validations: usize,
+}
+
+impl Refinement {
+    /// Generations of both searches.
+    pub fn generations(&self) -> usize {
+        self.shorten_generations + self.repair_generations
+    }
+
+    /// Passed the dense check and, where asked, the swing-aware replay.
+    pub fn passed(&self) -> bool {
+        self.collision_free && self.swing_collision_free != Some(false)
+    }
+}
+
+/// The via-point search started from given via-points (a network's guess) `via` (the N − 2
+/// free via-points `[q1 q2 q3 q4 q7]`):
+///
+/// 1. **shorten**: CMA-ES with mean `via`, step size `opts.sigma`, population
+///    `opts.population`, on VP-STO's cost (duration plus clearance and limit penalties at
+///    the K phases), at most `opts.generations` generations or until it stalls;
+/// 2. the shortest penalty-free candidate of that search, if shorter than the guess, is
+///    validated (dense, and swing-aware with `opts.swing_aware`), then the guess itself;
+///    the first that passes is returned;
+/// 3. **repair**: otherwise a CMA-ES search from the guess over the K phases plus those
+///    where the guess collides between them, stopping at the first penalty-free best
+///    candidate that passes the validation, at most `opts.repair_generations`.
+///
+/// The validation's verdicts are computed with the boolean collision query at the points
+/// of the dense validation and of the swing-aware replay (the same verdicts, at a
+/// fraction of the cost of their signed distances). The result carries the true verdicts
+/// of what it returns: a caller falls back when they fail ([`RefineStage::Failed`]).
 #[allow(clippy::too_many_arguments)]
 pub fn refine_from(
     model: &Model,
@@ -26,11 +109,9 @@ pub fn refine_from(
     goal: &ActuatedVector,
     via: &[ActuatedVector],
     settings: &VpstoSettings,
-    sigma: f64,
-    generations: usize,
-    swing_aware: bool,
+    opts: &RefineOptions,
     control: &RunControl,
-) -> VpstoResult {
+) -> Refinement {
     let t0 = web_time::Instant::now();
     let hanging = HangingOffset::new(model);
     let space = crane_space(model, start, goal, settings);
@@ -41,23 +122,83 @@ pub fn refine_from(
         let t = spline.exact_min_duration(&space.v_max, &space.a_max);
         (crane_trajectory(&spline, t, settings.dt, &hanging), t)
     };
-    // The last candidate that passed, with its trajectory and checks (not checked twice).
-    type Passed = (Vec<f64>, Trajectory, f64, Validation, Option<bool>);
-    let passed: std::cell::RefCell<Option<Passed>> = std::cell::RefCell::new(None);
-    let passes = |x: &[f64]| {
-        let (traj, t) = trajectory_of(x);
-        let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
-        let ok = v.collision_free && sw != Some(false);
-        if ok {
-            *passed.borrow_mut() = Some((x.to_vec(), traj, t, v, sw));
-        }
-        ok
+    let cost_of = |sp: &ViaPointSpace, x: &[f64]| {
+        let ro = sp.rollout(x);
+        crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut Data::new(model))
     };
-    let (x, iterations, stop) = if passes(&x0) {
-        (x0, 0, StopReason::new(StopKind::Converged, "the guess passed the validation"))
-    } else {
+    // A validated candidate: whitened x, trajectory, duration, dense and swing verdicts.
+    type Checked = (Vec<f64>, Trajectory, f64, bool, Option<bool>);
+    let validations = std::cell::Cell::new(0usize);
+    let replay = std::cell::RefCell::new(None::<SwingReplay>);
+    let check = |x: &[f64]| -> (Checked, bool) {
+        validations.set(validations.get() + 1);
+        let (traj, t) = trajectory_of(x);
+        let mut c = checker.clone();
+        let dense = collision_free_dense(model, &mut c, &traj);
+        let sw = opts.swing_aware.then(|| {
+            dense
+                && replay
+                    .borrow_mut()
+                    .get_or_insert_with(|| SwingReplay::new(model))
+                    .collision_free(model, &mut c, &traj)
+        });
+        let ok = dense && sw != Some(false);
+        ((x.to_vec(), traj, t, dense, sw), ok)
+    };
+    let budget = (opts.generations + opts.repair_generations).max(1) as f64;
+    let search_control = RunControl { cancel: control.cancel, progress: None };
+
+    // 1. Shorten.
+    let mut shorten_generations = 0;
+    let mut shortened = None;
+    let mut search_settings = settings.clone();
+    search_settings.population = opts.population.max(2);
+    search_settings.stall_iterations = opts.stall_generations;
+    search_settings.tol_cost = opts.stall_tolerance;
+    if opts.generations > 0 {
+        let s = &search_settings;
+        // Fewer phases, the same whitened coordinates (the prior of `settings.eval_points`).
+        let short_space = match opts.eval_points {
+            0 => space.clone(),
+            k => {
+                let phases = crate::trajectory::uniform_phases(k);
+                ViaPointSpace::with_phases(
+                    start.as_slice(),
+                    goal.as_slice(),
+                    &space.v_max,
+                    &space.a_max,
+                    settings.n_knots,
+                    &phases,
+                    settings.eval_points,
+                )
+            }
+        };
+        let progress = |it: usize| control.report(it as f64 / budget);
+        let (xb, fb, it, _) = search(
+            model,
+            checker,
+            &short_space,
+            &x0,
+            s,
+            &hanging,
+            opts.sigma,
+            opts.generations,
+            settings.seed,
+            &search_control,
+            &progress,
+            SearchExtras::default(),
+        );
+        shorten_generations = it;
+        if fb < cost_of(&short_space, &x0) && is_penalty_free(&short_space, &xb, model, checker, &hanging) {
+            shortened = Some(xb);
+        }
+    }
+
+    // 2. The shortened candidate, else a repair from it; without one the guess, else a
+    //    repair from the guess; the guess where the repair of the shortened one fails.
+    let repair = |from: &[f64]| -> (Option<Checked>, Vec<f64>, usize, StopReason) {
         let mut phases = space.basis.phases.clone();
-        phases.extend(colliding_phases(model, checker, &space.spline(&x0), &hanging, 1000));
+        phases.extend(colliding_phases(model, checker, &space.spline(from), &hanging, 1000));
         phases.sort_by(f64::total_cmp);
         phases.dedup();
         let refined = ViaPointSpace::with_phases(
@@ -69,45 +210,90 @@ pub fn refine_from(
             &phases,
             settings.eval_points,
         );
-        let progress = |it: usize| control.report(it as f64 / generations.max(1) as f64);
-        let search_control = RunControl { cancel: control.cancel, progress: None };
-        let extras = SearchExtras { swing_cost: false, accept: Some(&passes) };
+        // The last candidate that passed (not checked twice).
+        let passed: std::cell::RefCell<Option<Checked>> = std::cell::RefCell::new(None);
+        let accept = |x: &[f64]| {
+            let (c, ok) = check(x);
+            if ok {
+                *passed.borrow_mut() = Some(c);
+            }
+            ok
+        };
+        let progress = |it: usize| control.report((opts.generations + it) as f64 / budget);
+        let extras = SearchExtras { swing_cost: false, accept: Some(&accept) };
         let (x, _, it, stop) = search(
             model,
             checker,
             &refined,
-            &x0,
-            settings,
+            from,
+            &search_settings,
             &hanging,
-            sigma,
-            generations,
+            opts.sigma,
+            opts.repair_generations,
             settings.seed,
             &search_control,
             &progress,
             extras,
         );
-        (x, it, stop)
+        let passed = passed.into_inner().filter(|c| c.0 == x);
+        (passed, x, it, stop)
     };
-    let (trajectory, duration, validation, swing_collision_free) = match passed.into_inner() {
-        Some((px, traj, t, v, sw)) if px == x => (traj, t, v, sw),
-        _ => {
-            let (traj, t) = trajectory_of(&x);
-            let (v, sw) = check_plan(model, checker, &traj, goal, swing_aware);
-            (traj, t, v, sw)
+    let mut repair_generations = 0;
+    let mut result: Option<(Checked, RefineStage, StopReason)> = None;
+    let mut last_failed: Option<(Checked, StopReason)> = None;
+    let converged = |why: String| StopReason::new(StopKind::Converged, why);
+    let guess_first = shortened.is_none();
+    let order: Vec<(Vec<f64>, RefineStage)> = match shortened {
+        Some(xb) => vec![(xb, RefineStage::Shortened), (x0.clone(), RefineStage::Guess)],
+        None => vec![(x0.clone(), RefineStage::Guess)],
+    };
+    for (i, (x, stage)) in order.into_iter().enumerate() {
+        if control.cancelled() {
+            break;
         }
+        let (c, ok) = check(&x);
+        if ok {
+            let why = match stage {
+                RefineStage::Shortened => {
+                    format!("shortened in {shorten_generations} generations, validated")
+                }
+                _ => "the guess passed the validation".to_string(),
+            };
+            result = Some((c, stage, converged(why)));
+            break;
+        }
+        last_failed = Some((c, StopReason::new(StopKind::Converged, "failed the validation")));
+        // Repair from the first candidate only (the shortened one, or the guess).
+        if i == 0 && opts.repair_generations > 0 && !control.cancelled() {
+            let (passed, xr, it, stop) = repair(&x);
+            repair_generations += it;
+            if let Some(c) = passed {
+                result = Some((c, RefineStage::Repaired, stop));
+                break;
+            }
+            if guess_first || xr != x {
+                last_failed = Some((check(&xr).0, stop));
+            }
+        }
+    }
+    let (checked, stage, stop) = match (result, last_failed) {
+        (Some(r), _) => r,
+        (None, Some((c, stop))) => (c, RefineStage::Failed, stop),
+        (None, None) => (check(&x0).0, RefineStage::Failed, RunControl::cancelled_reason("cancelled".into())),
     };
-    let mut d = Data::new(model);
-    let ro = space.rollout(&x);
-    let cost = crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut d);
-    VpstoResult {
+    let (x, trajectory, duration, collision_free, swing_collision_free) = checked;
+    Refinement {
         via_points: space.via_points(&x).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
         trajectory,
         duration,
-        cost,
-        iterations,
+        cost: cost_of(&space, &x),
         stop,
         compute_time_s: t0.elapsed().as_secs_f64(),
-        validation,
+        collision_free,
         swing_collision_free,
+        stage,
+        shorten_generations,
+        repair_generations,
+        validations: validations.get(),
     }
 }

@@ -1,0 +1,422 @@
+//! The hybrid planners: a network's guess refined by its expert, validated densely and
+//! with the swinging grapple, the cold expert as the fallback.
+//!
+//! * `vpsto-hybrid` ([`vpsto_hybrid`]): the via-point net's via-points are the mean of a
+//!   short CMA-ES search with a small step size and population that shortens the motion
+//!   ([`vpsto::refine_from`]); its best candidate is validated, then the guess itself;
+//!   where neither passes, a repair search from the guess stops at the first candidate
+//!   that passes; cold (swing-aware) VP-STO only when that fails too.
+//! * `oc-hybrid` ([`oc_hybrid`]): the control net's rollout until the goal tolerance is
+//!   validated as it is (it obeys the planner's model, so it is a dynamically exact plan);
+//!   where it misses the goal or fails the validation, the AL-iLQR MPC warm-started from
+//!   its controls; the cold MPC only when that fails too.
+//!
+//! A result never claims more than its validation: `validated` is the verdict of the dense
+//! check (and the swing-aware replay) on the returned trajectory.
+
+use super::run::{PlanDetails, PlanError, PlanOutcome, PlannerSettings, control_net, via_point_net};
+use super::{NetworkChoice, Planner, Problem};
+use crate::collision::CollisionChecker;
+use crate::dynamics::state_at_rest;
+use crate::kinematics::hanging_configuration;
+use crate::model::Model;
+use crate::planners::ilqr::mpc::{MpcReport, plan_mpc_warm, plan_mpc_with};
+use crate::planners::swing::SwingReplay;
+use crate::planners::validation::{collision_free_dense, validate};
+use crate::planners::vpsto::{self, RefineOptions, RefineStage};
+use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
+
+/// Settings of the hybrid planners ([`Planner::VpstoHybrid`], [`Planner::OcHybrid`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(default)]
+pub struct HybridSettings {
+    /// VP-STO hybrid: CMA-ES step size around the net's via-points (whitened
+    /// coordinates; cold VP-STO starts with `vpsto.sigma0` = 0.5).
+    pub sigma: f64,
+    /// VP-STO hybrid: population of the shortening search (cold VP-STO: `vpsto.population`).
+    pub population: usize,
+    /// VP-STO hybrid: generation cap of the shortening search (0: validate the guess as it is).
+    pub generations: usize,
+    /// VP-STO hybrid: the shortening search stops when its best cost improved by less than
+    /// `stall_tolerance` s over `stall_generations` generations.
+    pub stall_generations: usize,
+    pub stall_tolerance: f64,
+    /// VP-STO hybrid: evaluation phases K of the shortening search's cost (0: `vpsto.eval_points`;
+    /// the dense validation afterwards checks between them).
+    pub eval_points: usize,
+    /// VP-STO hybrid: generation cap of the repair search (stops at the first candidate
+    /// that passes the validation) where neither the shortened plan nor the guess passes.
+    pub repair_generations: usize,
+    /// iLQR hybrid: the short solve starts at the first rollout state within the MPC's goal
+    /// tolerance scaled by this factor (energy by its square).
+    pub near_scale: f64,
+    /// iLQR hybrid: horizon (steps) and iteration cap of the short AL-iLQR solve from there.
+    pub tail_steps: usize,
+    pub tail_iterations: usize,
+    /// iLQR hybrid: after a successful short solve, up to `tail_tries − 1` more from
+    /// rollout states `tail_back` steps earlier each, while they succeed; the shortest plan.
+    pub tail_back: usize,
+    pub tail_tries: usize,
+    /// Validate with the swing-aware replay as well as the dense check (both hybrids),
+    /// and run the VP-STO fallback swing-aware.
+    pub swing_aware: bool,
+}
+
+impl Default for HybridSettings {
+    fn default() -> Self {
+        HybridSettings {
+            sigma: 0.3,
+            population: 16,
+            generations: 40,
+            stall_generations: 8,
+            stall_tolerance: 1e-3,
+            eval_points: 40,
+            repair_generations: 30,
+            near_scale: 5.0,
+            tail_steps: 20,
+            tail_iterations: 10,
+            tail_back: 8,
+            tail_tries: 4,
+            swing_aware: true,
+        }
+    }
+}
+
+impl HybridSettings {
+    fn refine_options(&self) -> RefineOptions {
+        RefineOptions {
+            sigma: self.sigma,
+            population: self.population,
+            generations: self.generations,
+            stall_generations: self.stall_generations,
+            stall_tolerance: self.stall_tolerance,
+            eval_points: self.eval_points,
+            repair_generations: self.repair_generations,
+            swing_aware: self.swing_aware,
+        }
+    }
+}
+
+/// Where a hybrid's result came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HybridSource {
+    /// The network's guess, refined by the expert (possibly in zero generations).
+    Refined,
+    /// The cold expert, after the refinement failed the validation.
+    Fallback,
+}
+
+/// Which step of a hybrid produced its result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HybridStage {
+    /// The network's guess as it was (via-points, or the control rollout).
+    Guess,
+    /// VP-STO hybrid: the shortening search's best candidate.
+    Shortened,
+    /// The repair: VP-STO's repair search, or the MPC warm-started from the rollout.
+    Repaired,
+    /// The cold expert.
+    Fallback,
+}
+
+impl HybridStage {
+    /// Every stage, in the order a hybrid tries them.
+    pub const ALL: [HybridStage; 4] =
+        [HybridStage::Guess, HybridStage::Shortened, HybridStage::Repaired, HybridStage::Fallback];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            HybridStage::Guess => "guess",
+            HybridStage::Shortened => "shortened",
+            HybridStage::Repaired => "repaired",
+            HybridStage::Fallback => "fallback",
+        }
+    }
+}
+
+/// Does a plan pass the dense validation and, with `swing_aware`, the swing-aware replay?
+/// The verdicts alone ([`collision_free_dense`], [`SwingReplay::collision_free`]: the
+/// same as those of [`crate::planners::validation::validate`] and the replay).
+fn passes(model: &Model, checker: &CollisionChecker, traj: &Trajectory, swing_aware: bool) -> bool {
+    let mut c = checker.clone();
+    collision_free_dense(model, &mut c, traj)
+        && (!swing_aware || SwingReplay::new(model).collision_free(model, &mut c, traj))
+}
+
+/// The iLQR hybrid's short solve: from the first state of the control net's `rollout`
+/// within the goal tolerance scaled by `h.near_scale`, AL-iLQR over `h.tail_steps` steps
+/// (at most `h.tail_iterations` iterations) warm-started with the rollout's controls from
+/// there; its controls (clamped to the limits) applied to the model until the goal
+/// tolerance holds. The rollout up to that state followed by the applied tail, and the
+/// iterations; `None` where no rollout state is near or the tail does not reach the goal.
+fn short_solve(
+    model: &Model,
+    scene: &crate::scene::Scene,
+    goal_qa: &crate::model::ActuatedVector,
+    rollout: &Trajectory,
+    mpc: &crate::planners::ilqr::MpcSettings,
+    h: &HybridSettings,
+) -> Option<(Trajectory, usize)> {
+    use crate::dynamics::{join_state, split_state, step};
+    use crate::planners::ilqr::{AlIlqr, GoalCheck, GoalTolerance};
+    let us = rollout.u.as_ref()?;
+    let goal = GoalCheck::new(model, goal_qa);
+    let mut data = crate::model::Data::new(model);
+    let t = mpc.tolerance;
+    let f = h.near_scale;
+    let near = GoalTolerance {
+        position: t.position * f,
+        velocity: t.velocity * f,
+        energy: t.energy * f * f,
+        gripper: t.gripper * f,
+    };
+    let state = |k: usize| join_state(&rollout.q[k], &rollout.qd[k]);
+    let k_near = (0..rollout.len()).find(|&k| near.holds(&goal.measure(model, &mut data, &state(k))))?;
+    let n = h.tail_steps.max(1);
+    let mut ilqr = mpc.ilqr;
+    ilqr.horizon = n;
+    let mut solver = AlIlqr::new(model, scene, goal_qa, ilqr);
+    let u_max = model.limits.acceleration;
+    let mut iterations = 0;
+    // From state k: the rollout to k, then the solved tail until the tolerance holds.
+    let mut tail_from = |k: usize, data: &mut crate::model::Data| -> Option<Trajectory> {
+        let guess =
+            (0..n).map(|i| us.get(k + i).copied().unwrap_or_else(crate::model::ActuatedVector::zeros));
+        solver.initialize(&state(k), guess.collect());
+        iterations += solver.solve_with(h.tail_iterations, ilqr.max_outer).iterations;
+        let mut out = Trajectory {
+            dt: rollout.dt,
+            q: rollout.q[..=k].to_vec(),
+            qd: rollout.qd[..=k].to_vec(),
+            u: Some(us[..k].to_vec()),
+        };
+        let mut x = state(k);
+        for u in &solver.us {
+            if t.holds(&goal.measure(model, data, &x)) {
+                return Some(out);
+            }
+            let u = crate::model::ActuatedVector::from_fn(|i, _| u[i].clamp(-u_max[i], u_max[i]));
+            x = step(model, data, &x, &u);
+            let (q, qd) = split_state(&x);
+            out.q.push(q);
+            out.qd.push(qd);
+            out.u.as_mut().expect("controls").push(u);
+        }
+        t.holds(&goal.measure(model, data, &x)).then_some(out)
+    };
+    // The near state first, then earlier ones `tail_back` steps apart while they succeed
+    // (an earlier start usually arrives earlier); the shortest plan.
+    let mut best: Option<Trajectory> = None;
+    for i in 0..h.tail_tries.max(1) {
+        let Some(k) = k_near.checked_sub(i * h.tail_back) else { break };
+        match tail_from(k, &mut data) {
+            Some(p) => {
+                if best.as_ref().is_none_or(|b| p.len() < b.len()) {
+                    best = Some(p);
+                }
+            }
+            None => break,
+        }
+        if h.tail_back == 0 {
+            break;
+        }
+    }
+    best.map(|b| (b, iterations))
+}
+
+pub(super) fn vpsto_hybrid(
+    model: &Model,
+    problem: &Problem,
+    settings: &PlannerSettings,
+    network: NetworkChoice,
+    control: &RunControl,
+) -> Result<PlanOutcome, PlanError> {
+    let t0 = web_time::Instant::now();
+    let planner = Planner::VpstoHybrid;
+    let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
+    let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
+    let obstacles = problem.scenario.obstacle_parameters();
+    let (mut policy, network, in_training_domain) = via_point_net(model, planner, problem, network)?;
+    let (_, via, _) = policy.via_points(start_qa, goal_qa, &obstacles).map_err(policy_error)?;
+    let checker = CollisionChecker::new(model, &problem.scenario.scene());
+    let h = settings.hybrid;
+    let s = &settings.vpsto;
+    let r = vpsto::refine_from(model, &checker, start_qa, goal_qa, &via, s, &h.refine_options(), control);
+    let refined_stage = match r.stage {
+        RefineStage::Guess => HybridStage::Guess,
+        RefineStage::Shortened => HybridStage::Shortened,
+        RefineStage::Repaired | RefineStage::Failed => HybridStage::Repaired,
+    };
+    let details = |source, stage, validated, fallback_iterations, duration, cost| PlanDetails::VpstoHybrid {
+        settings: s.clone(),
+        hybrid: h,
+        network: network.clone(),
+        in_training_domain,
+        source,
+        stage,
+        validated,
+        generations: r.generations(),
+        shorten_generations: r.shorten_generations,
+        validations: r.validations,
+        fallback_iterations,
+        duration,
+        cost,
+    };
+    if r.passed() || control.cancelled() {
+        // The verdicts alone were computed: the full validation is left to who needs it.
+        return Ok(PlanOutcome {
+            planner,
+            details: details(HybridSource::Refined, refined_stage, r.passed(), None, r.duration, r.cost),
+            trajectory: r.trajectory,
+            via_points: Some(r.via_points),
+            validated: None,
+            compute_time_s: t0.elapsed().as_secs_f64(),
+            stop: r.stop,
+        });
+    }
+    let mut cold = s.clone();
+    cold.swing_aware |= h.swing_aware;
+    let f = vpsto::plan_with(model, &checker, start_qa, goal_qa, &cold, control);
+    let ok = f.validation.collision_free && f.swing_collision_free != Some(false);
+    let it = Some(f.iterations);
+    // The fallback unless it fails where the refinement did not fail as badly.
+    if (ok, f.validation.collision_free) >= (r.passed(), r.collision_free) {
+        Ok(PlanOutcome {
+            planner,
+            details: details(HybridSource::Fallback, HybridStage::Fallback, ok, it, f.duration, f.cost),
+            trajectory: f.trajectory,
+            via_points: Some(f.via_points),
+            validated: Some(f.validation),
+            compute_time_s: t0.elapsed().as_secs_f64(),
+            stop: f.stop,
+        })
+    } else {
+        Ok(PlanOutcome {
+            planner,
+            details: details(HybridSource::Refined, refined_stage, false, it, r.duration, r.cost),
+            trajectory: r.trajectory,
+            via_points: Some(r.via_points),
+            validated: None,
+            compute_time_s: t0.elapsed().as_secs_f64(),
+            stop: r.stop,
+        })
+    }
+}
+
+pub(super) fn oc_hybrid(
+    model: &Model,
+    problem: &Problem,
+    settings: &PlannerSettings,
+    network: NetworkChoice,
+    control: &RunControl,
+) -> Result<PlanOutcome, PlanError> {
+    let t0 = web_time::Instant::now();
+    let planner = Planner::OcHybrid;
+    let (start_qa, goal_qa) = (&problem.start_qa, &problem.goal_qa);
+    let policy_error = |source| PlanError::Policy { planner: planner.label(), source };
+    let obstacles = problem.scenario.obstacle_parameters();
+    let (mut policy, network, in_training_domain) = control_net(planner, problem, network)?;
+    let x0 = state_at_rest(&hanging_configuration(model, start_qa));
+    let rollout =
+        policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
+    let h = settings.hybrid;
+    let s = &settings.mpc;
+    let scene = problem.scenario.scene();
+    let checker = CollisionChecker::new(model, &scene);
+    let guess_steps = rollout.trajectory.u.as_ref().map_or(0, Vec::len);
+    // A plan that obeys the planner's model (the rollout, or the rollout with a solved
+    // tail), reaches the MPC's goal tolerance and passes the validation.
+    let exact_plan = |traj: Trajectory, stage: HybridStage, iterations: usize, why: String| {
+        let last = traj.len() - 1;
+        let goal = crate::planners::ilqr::GoalCheck::new(model, goal_qa);
+        let x = crate::dynamics::join_state(&traj.q[last], &traj.qd[last]);
+        let d = goal.measure(model, &mut crate::model::Data::new(model), &x);
+        let steps = traj.u.as_ref().map_or(0, Vec::len);
+        PlanOutcome {
+            planner,
+            details: PlanDetails::OcHybrid {
+                settings: *s,
+                hybrid: h,
+                network: network.clone(),
+                in_training_domain,
+                source: HybridSource::Refined,
+                stage,
+                validated: true,
+                iterations,
+                fallback_iterations: None,
+                guess_steps,
+                success: true,
+                steps,
+                gripper_error: d.gripper,
+                energy: d.energy,
+            },
+            trajectory: traj,
+            via_points: None,
+            validated: None,
+            compute_time_s: t0.elapsed().as_secs_f64(),
+            stop: StopReason::new(StopKind::GoalReached, why),
+        }
+    };
+    if rollout.reached && passes(model, &checker, &rollout.trajectory, h.swing_aware) {
+        let why = format!("the control net's rollout reached the goal in {guess_steps} steps, validated");
+        return Ok(exact_plan(rollout.trajectory, HybridStage::Guess, 0, why));
+    }
+    if let Some((traj, it)) = short_solve(model, &scene, goal_qa, &rollout.trajectory, s, &h)
+        && passes(model, &checker, &traj, h.swing_aware)
+    {
+        let steps = traj.u.as_ref().map_or(0, Vec::len);
+        let why = format!(
+            "the rollout with a short AL-iLQR tail ({it} iterations) reached the goal in {steps} steps, validated"
+        );
+        return Ok(exact_plan(traj, HybridStage::Repaired, it, why));
+    }
+    let guess = rollout.trajectory.u.clone().unwrap_or_default();
+    let r = plan_mpc_warm(model, &scene, &x0, goal_qa, s, &guess, control);
+    let check = |r: &MpcReport| {
+        let mut c = checker.clone();
+        let v = validate(model, &mut c, &r.trajectory, goal_qa);
+        let ok = v.collision_free
+            && (!h.swing_aware || SwingReplay::new(model).collision_free(model, &mut c, &r.trajectory));
+        (v, ok && r.success)
+    };
+    let (v, ok) = check(&r);
+    let iterations = r.iterations;
+    let (r, v, ok, source, stage, fallback_iterations) = if ok || control.cancelled() {
+        (r, v, ok, HybridSource::Refined, HybridStage::Repaired, None)
+    } else {
+        let f = plan_mpc_with(model, &scene, &x0, goal_qa, s, control);
+        let (fv, fok) = check(&f);
+        let it = Some(f.iterations);
+        if (fok, fv.collision_free) >= (ok, v.collision_free) {
+            (f, fv, fok, HybridSource::Fallback, HybridStage::Fallback, it)
+        } else {
+            (r, v, ok, HybridSource::Refined, HybridStage::Repaired, it)
+        }
+    };
+    Ok(PlanOutcome {
+        planner,
+        details: PlanDetails::OcHybrid {
+            settings: *s,
+            hybrid: h,
+            network,
+            in_training_domain,
+            source,
+            stage,
+            validated: ok,
+            iterations,
+            fallback_iterations,
+            guess_steps,
+            success: r.success,
+            steps: r.steps,
+            gripper_error: r.gripper_error,
+            energy: r.energy,
+        },
+        trajectory: r.trajectory,
+        via_points: None,
+        validated: Some(v),
+        compute_time_s: t0.elapsed().as_secs_f64(),
+        stop: r.stop,
+    })
+}
