@@ -346,3 +346,51 @@ fn sweep_cells_are_what_eval_gives_and_resume() {
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_dir_all(&report).ok();
 }
+
+/// `eval --planner <hybrid>`: the hybrid and its cold expert on every problem; the report's
+/// comparison agrees with its own rows (the hybrid's trajectories in `metrics.csv`), its
+/// stage counts add up, it never validates more plans than the dense check finds free,
+/// and a hybrid of the other expert is refused.
+#[test]
+fn hybrid_eval_compares_with_the_cold_expert() {
+    for (expert, planner, n) in [("vpsto", "vpsto-hybrid", 4), ("ilqr", "oc-hybrid", 3)] {
+        let set = test_set(expert);
+        let report = temp(&format!("report-{planner}"));
+        let (s, r) = (set.display().to_string(), report.display().to_string());
+        let summary: Value = serde_json::from_str(&ok(&[
+            "eval",
+            "--test",
+            &s,
+            "--report",
+            &r,
+            "--planner",
+            planner,
+            "--json",
+        ]))
+        .unwrap();
+        let h = &summary["hybrid"];
+        assert_eq!(h["runs"], n, "{planner}: {h}");
+        assert_eq!(h["hybrid"]["planner"], planner);
+        assert_eq!(h["cold"]["planner"], expert);
+        let stages: i64 = h["stages"].as_array().unwrap().iter().map(|s| s["count"].as_i64().unwrap()).sum();
+        assert_eq!(stages, n as i64, "every run has one source");
+        let (header, rows) = read_csv(&report.join("metrics.csv"));
+        let collided = rows.iter().filter(|r| r[header["collided"]] == "true").count() as i64;
+        assert_eq!(h["hybrid"]["collisions"].as_i64().unwrap(), collided, "the rows are the hybrid's");
+        assert!(h["validated"].as_i64().unwrap() <= n as i64 - collided);
+        for k in ["compute_ratio_of_medians", "duration_ratio_of_medians"] {
+            let ratio = h[k].as_f64().unwrap();
+            assert!(ratio > 0.0 && ratio.is_finite(), "{k} = {ratio}");
+        }
+        let hc = h["hybrid"]["median_compute_s"].as_f64().unwrap();
+        let cc = h["cold"]["median_compute_s"].as_f64().unwrap();
+        assert!((h["compute_ratio_of_medians"].as_f64().unwrap() - hc / cc).abs() < 1e-9);
+        let [lo, hi] = [0, 1].map(|i| h["hybrid"]["collision_wilson95"][i].as_f64().unwrap());
+        assert!(lo <= collided as f64 / n as f64 && collided as f64 / n as f64 <= hi);
+        let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+        assert!(md.contains(&format!("## {planner} against cold {expert}")), "{md}");
+    }
+    let (s, r) = (test_set("vpsto").display().to_string(), temp("report-wrong-hybrid").display().to_string());
+    fails_with(&["eval", "--test", &s, "--report", &r, "--planner", "oc-hybrid"], "was made by vpsto");
+    fails_with(&["eval", "--test", &s, "--report", &r, "--planner", "vpsto"], "not a hybrid");
+}

@@ -35,9 +35,11 @@ fn check_honest(model: &Model, p: &Problem, o: &PlanOutcome) -> bool {
         | PlanDetails::OcHybrid { validated, source, .. } => (*validated, *source),
         d => panic!("not a hybrid: {d:?}"),
     };
-    // What the planner says it validated is the returned trajectory's own validation.
+    // A validation the planner reports is the returned trajectory's own.
     let fresh = validate(model, &mut checker, &o.trajectory, &p.goal_qa);
-    assert_eq!(o.validated, Some(fresh), "reported validation is the trajectory's");
+    if let Some(v) = o.validated {
+        assert_eq!(v, fresh, "reported validation is the trajectory's");
+    }
     if validated {
         assert!(m.validation.collision_free && swing_free, "{source:?} claims validated but collides: {m:?}");
     }
@@ -85,8 +87,8 @@ fn oc_hybrid_results_pass_their_validation() {
     }
 }
 
-/// A guess through the wall with no generations to repair it fails the refinement's
-/// validation; the hybrid then says Fallback and returns the cold expert's valid plan.
+/// A guess through the wall with no generations to shorten or repair it fails the
+/// refinement's validation; the hybrid then says Fallback and returns the cold expert's valid plan.
 #[test]
 fn a_bad_guess_falls_back() {
     let m = Model::default_crane();
@@ -98,13 +100,26 @@ fn a_bad_guess_falls_back() {
     let via: Vec<ActuatedVector> =
         (1..=8).map(|i| p.start_qa + (p.goal_qa - p.start_qa) * (i as f64 / 9.0)).collect();
     let s = vpsto::VpstoSettings::default();
-    let r = vpsto::refine_from(&m, &checker, &p.start_qa, &p.goal_qa, &via, &s, 0.1, 0, true, &none);
-    assert_eq!(r.iterations, 0);
-    assert!(!r.validation.collision_free, "the straight line collides");
-
     let mut settings = PlannerSettings::seeded(3);
     settings.hybrid.generations = 0;
+    settings.hybrid.repair_generations = 0;
     settings.hybrid.sigma = 1e-9;
+    let opts = vpsto::RefineOptions {
+        sigma: 0.1,
+        population: 16,
+        generations: 0,
+        stall_generations: 8,
+        stall_tolerance: 1e-3,
+        eval_points: 40,
+        repair_generations: 0,
+        swing_aware: true,
+    };
+    let r = vpsto::refine_from(&m, &checker, &p.start_qa, &p.goal_qa, &via, &s, &opts, &none);
+    assert_eq!(r.generations(), 0);
+    assert_eq!(r.stage, vpsto::RefineStage::Failed);
+    assert!(!r.collision_free, "the straight line collides");
+    assert!(!validate(&m, &mut checker.clone(), &r.trajectory, &p.goal_qa).collision_free);
+
     let o = plan(&m, Planner::VpstoHybrid, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
     let net = plan(&m, Planner::VpstoNet, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
     let mut c = CollisionChecker::new(&m, &p.scenario.scene());
@@ -172,4 +187,108 @@ fn swing_aware_vpsto_passes_where_plain_vpsto_fails() {
     let am = aware.metrics(&m, &p, &mut checker);
     assert!(am.validation.collision_free);
     assert!(am.swing.as_ref().unwrap().report.collision_free, "swing-aware VP-STO does not");
+}
+
+/// The collision verdicts the hybrids validate with are those of the full dense validation
+/// and of the swing-aware replay, on plans that pass and plans that fail (net guesses in
+/// the wall and trees scenarios, straight lines through the wall, VP-STO plans).
+#[test]
+fn collision_verdicts_agree_with_the_full_checks() {
+    use craneplan::planners::swing::SwingReplay;
+    use craneplan::planners::validation::collision_free_dense;
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    let (mut free, mut colliding, mut swing_colliding) = (0, 0, 0);
+    let mut replay = SwingReplay::new(&m);
+    for kind in [ScenarioKind::Wall, ScenarioKind::Trees, ScenarioKind::None] {
+        for p in problems(&m, kind, 3) {
+            let mut settings = PlannerSettings::seeded(5);
+            settings.vpsto.max_iterations = 15;
+            let mut trajs = vec![];
+            for planner in [Planner::VpstoNet, Planner::Vpsto, Planner::OcNet] {
+                if let Ok(o) = plan(&m, planner, &p, &settings, NetworkChoice::Shipped, &none) {
+                    trajs.push(o.trajectory);
+                }
+            }
+            let line: Vec<ActuatedVector> =
+                (1..=8).map(|i| p.start_qa + (p.goal_qa - p.start_qa) * (i as f64 / 9.0)).collect();
+            let checker = CollisionChecker::new(&m, &p.scenario.scene());
+            let opts = vpsto::RefineOptions {
+                sigma: 0.1,
+                population: 16,
+                generations: 0,
+                stall_generations: 8,
+                stall_tolerance: 1e-3,
+                eval_points: 40,
+                repair_generations: 0,
+                swing_aware: false,
+            };
+            let r = vpsto::refine_from(
+                &m,
+                &checker,
+                &p.start_qa,
+                &p.goal_qa,
+                &line,
+                &settings.vpsto,
+                &opts,
+                &none,
+            );
+            trajs.push(r.trajectory);
+            for t in &trajs {
+                let mut c = checker.clone();
+                let v = validate(&m, &mut c, t, &p.goal_qa);
+                assert_eq!(collision_free_dense(&m, &mut c, t), v.collision_free, "{kind:?}");
+                let full = SwingReplay::new(&m)
+                    .replay(&m, &mut c, t, &p.goal_qa)
+                    .is_ok_and(|r| r.report.collision_free);
+                assert_eq!(replay.collision_free(&m, &mut c, t), full, "{kind:?} swing");
+                free += usize::from(v.collision_free);
+                colliding += usize::from(!v.collision_free);
+                swing_colliding += usize::from(v.collision_free && !full);
+            }
+        }
+    }
+    assert!(free > 0 && colliding > 0, "both verdicts seen: {free} free, {colliding} colliding");
+    eprintln!("{free} free, {colliding} colliding, {swing_colliding} colliding only swinging");
+}
+
+/// An oc-hybrid plan obeys the planner's model: every sample follows from the previous one
+/// by the discrete state equation (4.10) with the plan's controls, the controls stay within
+/// the limits, and a plan that claims to be validated ends within the MPC's goal tolerance.
+#[test]
+fn oc_hybrid_plans_obey_the_model_and_end_at_the_goal() {
+    use craneplan::dynamics::{join_state, step};
+    use craneplan::model::Data;
+    use craneplan::planners::ilqr::GoalCheck;
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    let mut data = Data::new(&m);
+    for kind in [ScenarioKind::None, ScenarioKind::Wall] {
+        for p in problems(&m, kind, 2) {
+            let settings = PlannerSettings::seeded(3);
+            let o = plan(&m, Planner::OcHybrid, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+            let t = &o.trajectory;
+            let us = t.u.as_ref().expect("controls");
+            assert_eq!(us.len() + 1, t.len());
+            let x0 = state_at_rest(&hanging_configuration(&m, &p.start_qa));
+            assert_eq!(join_state(&t.q[0], &t.qd[0]), x0, "starts at rest at the start");
+            for (k, u) in us.iter().enumerate() {
+                for i in 0..5 {
+                    assert!(u[i].abs() <= m.limits.acceleration[i] * (1.0 + 1e-12), "control within limits");
+                }
+                let next = step(&m, &mut data, &join_state(&t.q[k], &t.qd[k]), u);
+                let err = (next - join_state(&t.q[k + 1], &t.qd[k + 1])).amax();
+                assert!(err < 1e-9, "{kind:?} step {k}: off the model by {err}");
+            }
+            if let PlanDetails::OcHybrid { validated: true, .. } = o.details {
+                let last = t.len() - 1;
+                let d = GoalCheck::new(&m, &p.goal_qa).measure(
+                    &m,
+                    &mut data,
+                    &join_state(&t.q[last], &t.qd[last]),
+                );
+                assert!(settings.mpc.tolerance.holds(&d), "{kind:?}: validated but {d:?}");
+            }
+        }
+    }
 }

@@ -19,6 +19,7 @@ use super::{NetworkChoice, Planner, Problem};
 use crate::collision::CollisionChecker;
 use crate::dynamics::state_at_rest;
 use crate::kinematics::hanging_configuration;
+use crate::learning::policy::Horizon;
 use crate::model::Model;
 use crate::planners::ilqr::mpc::{MpcReport, plan_mpc_warm, plan_mpc_with};
 use crate::planners::swing::SwingReplay;
@@ -57,6 +58,9 @@ pub struct HybridSettings {
     /// rollout states `tail_back` steps earlier each, while they succeed; the shortest plan.
     pub tail_back: usize,
     pub tail_tries: usize,
+    /// iLQR hybrid: roll the control net out only until the near tolerance (the short
+    /// solve's start; its warm start is zero beyond), else for the horizon in effect.
+    pub rollout_to_near: bool,
     /// Validate with the swing-aware replay as well as the dense check (both hybrids),
     /// and run the VP-STO fallback swing-aware.
     pub swing_aware: bool,
@@ -77,6 +81,7 @@ impl Default for HybridSettings {
             tail_iterations: 10,
             tail_back: 8,
             tail_tries: 4,
+            rollout_to_near: true,
             swing_aware: true,
         }
     }
@@ -145,6 +150,16 @@ fn passes(model: &Model, checker: &CollisionChecker, traj: &Trajectory, swing_aw
         && (!swing_aware || SwingReplay::new(model).collision_free(model, &mut c, traj))
 }
 
+/// The goal tolerance `t` scaled by `f` (the energy by `f²`).
+fn near_tolerance(t: &crate::planners::ilqr::GoalTolerance, f: f64) -> crate::planners::ilqr::GoalTolerance {
+    crate::planners::ilqr::GoalTolerance {
+        position: t.position * f,
+        velocity: t.velocity * f,
+        energy: t.energy * f * f,
+        gripper: t.gripper * f,
+    }
+}
+
 /// The iLQR hybrid's short solve: from the first state of the control net's `rollout`
 /// within the goal tolerance scaled by `h.near_scale`, AL-iLQR over `h.tail_steps` steps
 /// (at most `h.tail_iterations` iterations) warm-started with the rollout's controls from
@@ -160,18 +175,12 @@ fn short_solve(
     h: &HybridSettings,
 ) -> Option<(Trajectory, usize)> {
     use crate::dynamics::{join_state, split_state, step};
-    use crate::planners::ilqr::{AlIlqr, GoalCheck, GoalTolerance};
+    use crate::planners::ilqr::{AlIlqr, GoalCheck};
     let us = rollout.u.as_ref()?;
     let goal = GoalCheck::new(model, goal_qa);
     let mut data = crate::model::Data::new(model);
     let t = mpc.tolerance;
-    let f = h.near_scale;
-    let near = GoalTolerance {
-        position: t.position * f,
-        velocity: t.velocity * f,
-        energy: t.energy * f * f,
-        gripper: t.gripper * f,
-    };
+    let near = near_tolerance(&t, h.near_scale);
     let state = |k: usize| join_state(&rollout.q[k], &rollout.qd[k]);
     let k_near = (0..rollout.len()).find(|&k| near.holds(&goal.measure(model, &mut data, &state(k))))?;
     let n = h.tail_steps.max(1);
@@ -319,9 +328,16 @@ pub(super) fn oc_hybrid(
     let obstacles = problem.scenario.obstacle_parameters();
     let (mut policy, network, in_training_domain) = control_net(planner, problem, network)?;
     let x0 = state_at_rest(&hanging_configuration(model, start_qa));
-    let rollout =
-        policy.rollout(model, &x0, goal_qa, &obstacles, settings.horizon()).map_err(policy_error)?;
     let h = settings.hybrid;
+    // Rolled out until the near tolerance where the short solve starts (or the horizon
+    // in effect, with `rollout_to_near` off).
+    let horizon = match settings.horizon() {
+        Horizon::UntilGoal { tolerance, cap } if h.rollout_to_near => {
+            Horizon::UntilGoal { tolerance: near_tolerance(&tolerance, h.near_scale), cap }
+        }
+        horizon => horizon,
+    };
+    let rollout = policy.rollout(model, &x0, goal_qa, &obstacles, horizon).map_err(policy_error)?;
     let s = &settings.mpc;
     let scene = problem.scenario.scene();
     let checker = CollisionChecker::new(model, &scene);
@@ -359,7 +375,13 @@ pub(super) fn oc_hybrid(
             stop: StopReason::new(StopKind::GoalReached, why),
         }
     };
-    if rollout.reached && passes(model, &checker, &rollout.trajectory, h.swing_aware) {
+    let at_goal = {
+        let last = rollout.trajectory.len() - 1;
+        let x = crate::dynamics::join_state(&rollout.trajectory.q[last], &rollout.trajectory.qd[last]);
+        let goal = crate::planners::ilqr::GoalCheck::new(model, goal_qa);
+        s.tolerance.holds(&goal.measure(model, &mut crate::model::Data::new(model), &x))
+    };
+    if at_goal && passes(model, &checker, &rollout.trajectory, h.swing_aware) {
         let why = format!("the control net's rollout reached the goal in {guess_steps} steps, validated");
         return Ok(exact_plan(rollout.trajectory, HybridStage::Guess, 0, why));
     }
