@@ -26,11 +26,13 @@ pub enum Planner {
     VpstoNet,
     /// The control network (imitates iLQR-MPC): one call per step with the dynamics.
     OcNet,
-    /// The via-point net's guess refined by VP-STO (CMA-ES from its via-points with a
-    /// small step size) until it passes the validation; cold VP-STO if it does not.
+    /// The via-point net's guess shortened by a short CMA-ES search from its via-points
+    /// (small step size and population), validated, repaired where it fails; cold VP-STO
+    /// if nothing passes the validation.
     VpstoHybrid,
-    /// The control net's rollout as the first solve's guess of iLQR-MPC; cold iLQR-MPC
-    /// if that run fails the validation.
+    /// The control net's rollout to near the goal with a short AL-iLQR tail solved from
+    /// it, validated; iLQR-MPC warm-started from the rollout, then cold iLQR-MPC, where
+    /// that fails.
     OcHybrid,
 }
 
