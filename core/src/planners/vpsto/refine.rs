@@ -2,9 +2,8 @@
 //! [`refine_from`], the refinement the `vpsto-hybrid` planner runs.
 
 use super::ViaPointSpace;
-use super::crane::{
-    SearchExtras, VpstoSettings, colliding_phases, crane_cost, crane_space, is_penalty_free, search,
-};
+use super::cost::{colliding_phases, crane_cost, is_penalty_free};
+use super::crane::{SearchExtras, VpstoSettings, crane_space, search};
 use crate::collision::CollisionChecker;
 use crate::model::{ActuatedVector, Data, Model};
 use crate::planners::swing::SwingReplay;
