@@ -68,6 +68,7 @@ fn add(total: &mut IlqrProfile, p: &IlqrProfile) {
     total.backward_s += p.backward_s;
     total.forward_s += p.forward_s;
     total.forward_rollouts += p.forward_rollouts;
+    total.forward_stages += p.forward_stages;
     total.shift_s += p.shift_s;
 }
 
@@ -212,7 +213,7 @@ fn main() {
         println!(
             "LATENCY {name}: MPC step median {:.3} ms, p95 {:.3} ms, max {:.3} ms ({} steps); \
              re-solving steps (per goal the longest, as many as its re-solve iterations) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
-             iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts and {:.2} linearisations per iteration)",
+             iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts of {:.1} stages on average and {:.2} linearisations per iteration)",
             1e3 * quantile(&mut step_lat, 0.5),
             1e3 * quantile(&mut step_lat, 0.95),
             1e3 * quantile(&mut step_lat, 1.0),
@@ -224,6 +225,7 @@ fn main() {
             1e3 * quantile(&mut per_iter, 0.5),
             t.iterations,
             t.forward_rollouts as f64 / t.iterations as f64,
+            t.forward_stages as f64 / t.forward_rollouts as f64,
             t.linearizations as f64 / t.iterations as f64,
         );
         println!(

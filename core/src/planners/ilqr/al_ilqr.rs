@@ -177,7 +177,11 @@ pub struct AlIlqr<'m> {
     rho: f64,
     cand_x: Vec<State>,
     cand_u: Vec<ActuatedVector>,
-    scratch_rows: Vec<ConstraintRow>,
+    /// Row values of one candidate stage (line search).
+    scratch_values: Vec<f64>,
+    /// `lower_rest[k]`: lower bound of the AL cost of stages k..=N whatever the
+    /// trajectory (line search cut-off).
+    lower_rest: Vec<f64>,
     /// Time per phase since the solver was made.
     pub profile: IlqrProfile,
 }
@@ -208,7 +212,8 @@ impl<'m> AlIlqr<'m> {
             rho: settings.regularization_initial,
             cand_x: Vec::new(),
             cand_u: Vec::new(),
-            scratch_rows: Vec::new(),
+            scratch_values: Vec::new(),
+            lower_rest: Vec::new(),
             profile: IlqrProfile::default(),
         }
     }
@@ -429,11 +434,15 @@ impl<'m> AlIlqr<'m> {
     }
 
     fn al_terms(&self, k: usize, rows: &[ConstraintRow]) -> f64 {
+        self.al_terms_of(k, rows.iter().map(|r| r.value))
+    }
+
+    /// [`Self::al_terms`] of the row values `values` (same arithmetic, same order).
+    fn al_terms_of(&self, k: usize, values: impl Iterator<Item = f64>) -> f64 {
         let (lam, mu) = (&self.lambda[k], &self.mu[k]);
-        rows.iter()
+        values
             .enumerate()
-            .map(|(i, r)| {
-                let c = r.value;
+            .map(|(i, c)| {
                 let active = c > 0.0 || lam[i] > 0.0;
                 lam[i] * c + if active { 0.5 * mu[i] * c * c } else { 0.0 }
             })

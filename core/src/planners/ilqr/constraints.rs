@@ -52,6 +52,30 @@ impl ConstraintRow {
     }
 }
 
+/// Where the row builders write: whole rows ([`ConstraintRow`]) or values only (`f64`).
+pub trait RowSink {
+    fn clear_rows(&mut self);
+    fn push_row(&mut self, value: f64, entries: &[Entry]);
+}
+
+impl RowSink for Vec<ConstraintRow> {
+    fn clear_rows(&mut self) {
+        self.clear();
+    }
+    fn push_row(&mut self, value: f64, entries: &[Entry]) {
+        self.push(ConstraintRow::new(value, entries));
+    }
+}
+
+impl RowSink for Vec<f64> {
+    fn clear_rows(&mut self) {
+        self.clear();
+    }
+    fn push_row(&mut self, value: f64, _entries: &[Entry]) {
+        self.push(value);
+    }
+}
+
 /// Margins of the constraints (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
@@ -140,7 +164,7 @@ impl Constraints {
         x: &State,
         jacobian: bool,
         lambda: &[f64],
-        rows: &mut Vec<ConstraintRow>,
+        rows: &mut impl RowSink,
     ) {
         let (q, qd) = split_state(x);
         self.collision_rows(model, &q, None, jacobian, lambda, rows);
@@ -156,15 +180,15 @@ impl Constraints {
         for j in 0..NQ {
             let (up, low) = (q[j] - (hi[j] - pm), (lo[j] + pm) - q[j]);
             if !jacobian {
-                rows.push(ConstraintRow::new(up, &[]));
-                rows.push(ConstraintRow::new(low, &[]));
+                rows.push_row(up, &[]);
+                rows.push_row(low, &[]);
             } else if j == 4 && l.q5_relative_to_hanging {
                 // hi5 = hi5_rel + π/2 − q2 − q3: ∂(q5 − hi5)/∂q2 = ∂/∂q3 = +1.
-                rows.push(ConstraintRow::new(up, &[(4, 1.0), (1, 1.0), (2, 1.0)]));
-                rows.push(ConstraintRow::new(low, &[(4, -1.0), (1, -1.0), (2, -1.0)]));
+                rows.push_row(up, &[(4, 1.0), (1, 1.0), (2, 1.0)]);
+                rows.push_row(low, &[(4, -1.0), (1, -1.0), (2, -1.0)]);
             } else {
-                rows.push(ConstraintRow::new(up, &[(j, 1.0)]));
-                rows.push(ConstraintRow::new(low, &[(j, -1.0)]));
+                rows.push_row(up, &[(j, 1.0)]);
+                rows.push_row(low, &[(j, -1.0)]);
             }
         }
         let f = self.settings.limit_fraction;
@@ -172,8 +196,8 @@ impl Constraints {
             let v = f * l.velocity[j];
             let (gu, gl) = ([(NQ + j, 1.0)], [(NQ + j, -1.0)]);
             let (eu, el): (&[Entry], &[Entry]) = if jacobian { (&gu, &gl) } else { (&[], &[]) };
-            rows.push(ConstraintRow::new(qd[j] - v, eu));
-            rows.push(ConstraintRow::new(-v - qd[j], el));
+            rows.push_row(qd[j] - v, eu);
+            rows.push_row(-v - qd[j], el);
         }
     }
 
@@ -186,7 +210,7 @@ impl Constraints {
         half: Option<f64>,
         jacobian: bool,
         lambda: &[f64],
-        rows: &mut Vec<ConstraintRow>,
+        rows: &mut impl RowSink,
     ) {
         self.checker.update(model, &mut self.data, q);
         for i in 0..self.checker.num_pairs() {
@@ -195,41 +219,41 @@ impl Constraints {
                 if self.truck_pair[i] { self.settings.truck_margin } else { self.settings.collision_margin };
             let gap = self.checker.aabb_gap_at_update(body, obstacle);
             if gap > margin && lambda.get(i).is_none_or(|&l| l == 0.0) {
-                rows.push(ConstraintRow::new(margin - gap, &[]));
+                rows.push_row(margin - gap, &[]);
                 continue;
             }
             let p = self.checker.pair_at_update(body, obstacle);
             if !jacobian {
-                rows.push(ConstraintRow::new(margin - p.distance, &[]));
+                rows.push_row(margin - p.distance, &[]);
                 continue;
             }
             let g = self.checker.distance_gradient(model, &self.data, &p);
             match half {
                 None => {
                     let e: [Entry; NQ] = std::array::from_fn(|j| (j, -g[j]));
-                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                    rows.push_row(margin - p.distance, &e);
                 }
                 Some(h) => {
                     let e: [Entry; 2 * NQ] =
                         std::array::from_fn(|j| if j < NQ { (j, -g[j]) } else { (j, -g[j - NQ] * h) });
-                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                    rows.push_row(margin - p.distance, &e);
                 }
             }
         }
     }
 
     /// Append the control rows at `u` to `rows`.
-    pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
+    pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut impl RowSink) {
         let f = self.settings.limit_fraction;
         for i in 0..NA {
             let a = f * self.limits.acceleration[i];
             let idx = NX + i;
             if jacobian {
-                rows.push(ConstraintRow::new(u[i] - a, &[(idx, 1.0)]));
-                rows.push(ConstraintRow::new(-a - u[i], &[(idx, -1.0)]));
+                rows.push_row(u[i] - a, &[(idx, 1.0)]);
+                rows.push_row(-a - u[i], &[(idx, -1.0)]);
             } else {
-                rows.push(ConstraintRow::new(u[i] - a, &[]));
-                rows.push(ConstraintRow::new(-a - u[i], &[]));
+                rows.push_row(u[i] - a, &[]);
+                rows.push_row(-a - u[i], &[]);
             }
         }
     }
@@ -249,7 +273,38 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut Vec<ConstraintRow>,
     ) {
-        rows.clear();
+        self.stage_into(model, k, n, x, u, jacobian, lambda, rows);
+    }
+
+    /// The values of [`Self::stage`]'s rows (no gradients), bit for bit the same, without
+    /// writing whole rows: what the line search needs. Clears `values` first.
+    #[allow(clippy::too_many_arguments)]
+    pub fn stage_values(
+        &mut self,
+        model: &Model,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        lambda: &[f64],
+        values: &mut Vec<f64>,
+    ) {
+        self.stage_into(model, k, n, x, u, false, lambda, values);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn stage_into(
+        &mut self,
+        model: &Model,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut impl RowSink,
+    ) {
+        rows.clear_rows();
         if k > 0 {
             self.state_rows(model, x, jacobian, lambda, rows);
         }

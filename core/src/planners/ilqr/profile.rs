@@ -27,6 +27,9 @@ pub struct IlqrProfile {
     pub forward_s: f64,
     /// Candidate rollouts of the line searches.
     pub forward_rollouts: usize,
+    /// Stages those rollouts computed (a rollout stops early once its candidate is
+    /// provably rejected).
+    pub forward_stages: usize,
     /// Receding-horizon shifts (rollout or reuse, relinearisation of the new stages), s.
     pub shift_s: f64,
 }
