@@ -3,6 +3,7 @@
 //! Run: `cargo bench -p craneplan --bench ilqr` (env `ILQR_GOALS`, default 20; `ILQR_RESOLVE` iterations per re-solve,
 //! default 1; `ILQR_EVERY` re-solve period in steps, default 1; `ILQR_ALWAYS_RESOLVE` set:
 //! re-solve at every step even once the plan reaches the goal;
+//! `ILQR_SETTINGS` = MpcSettings as JSON (missing fields default);
 //! `ILQR_SCENES` = comma list of `none`, `wall`, `wall-behind` (wall scene, only goals
 //! in the wall's shadow: behind it and below its top); default `none,wall`).
 //!
@@ -76,7 +77,11 @@ fn main() {
     let goals: usize = std::env::var("ILQR_GOALS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
     let scenes = std::env::var("ILQR_SCENES").unwrap_or_else(|_| "none,wall".into());
     let model = Model::default_crane();
-    let mut settings = MpcSettings::default();
+    // `ILQR_SETTINGS`: MPC settings as JSON (missing fields: defaults), e.g.
+    // `{"ilqr":{"regularization_min":1e-4}}`, for trying settings without a rebuild.
+    let mut settings: MpcSettings = std::env::var("ILQR_SETTINGS")
+        .map(|j| serde_json::from_str(&j).expect("ILQR_SETTINGS: MpcSettings as JSON"))
+        .unwrap_or_default();
     if let Some(n) = std::env::var("ILQR_RESOLVE").ok().and_then(|s| s.parse().ok()) {
         settings.resolve_iterations = n;
     }

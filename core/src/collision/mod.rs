@@ -242,6 +242,14 @@ impl CollisionChecker {
         }
     }
 
+    /// [`Self::update`] without making the bodies' isometries: queries that need one
+    /// ([`Self::pair_at_update`]) make it on demand, with the same bits, so a caller that
+    /// culls most pairs by their bounding boxes ([`Self::aabb_gap_at_update`]) skips the
+    /// quaternions of the bodies it never queries.
+    pub fn update_lazy(&mut self, model: &Model, data: &mut Data, q: &JointVector) {
+        self.update_bounds(model, data, q);
+    }
+
     /// [`Self::update`] without the bodies' isometries (their quaternions cost about as
     /// much as the kinematics): bounding boxes, axis segments and shapes only; a query that
     /// needs a body's isometry makes it first ([`Self::ensure_iso`]), with the same bits as

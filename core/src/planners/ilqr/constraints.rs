@@ -212,7 +212,8 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut impl RowSink,
     ) {
-        self.checker.update(model, &mut self.data, q);
+        // Isometries only for the bodies of the pairs queried below (same bits).
+        self.checker.update_lazy(model, &mut self.data, q);
         for i in 0..self.checker.num_pairs() {
             let (body, obstacle) = self.checker.pairs()[i];
             let margin =
