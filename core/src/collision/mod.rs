@@ -250,6 +250,14 @@ impl CollisionChecker {
         self.update_bounds(model, data, q);
     }
 
+    /// [`Self::update_lazy`] on placements already in `data`: `forward_kinematics` of `q`
+    /// must have run on it (e.g. inside the dynamics at the same configuration).
+    pub fn update_lazy_after_fk(&mut self, model: &Model, data: &Data, q: &JointVector) {
+        for b in 0..self.bodies.len() {
+            self.update_body(model, data, q, b);
+        }
+    }
+
     /// [`Self::update`] without the bodies' isometries (their quaternions cost about as
     /// much as the kinematics): bounding boxes, axis segments and shapes only; a query that
     /// needs a body's isometry makes it first ([`Self::ensure_iso`]), with the same bits as

@@ -166,13 +166,36 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut impl RowSink,
     ) {
+        self.state_rows_with(model, None, x, jacobian, lambda, rows);
+    }
+
+    /// [`Self::state_rows`]; with `fk = Some(data)`, the placements of `x`'s configuration
+    /// are taken from `data` (where `forward_kinematics` of it has run) instead of being
+    /// computed again.
+    fn state_rows_with(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        x: &State,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut impl RowSink,
+    ) {
         let (q, qd) = split_state(x);
-        self.collision_rows(model, &q, None, jacobian, lambda, rows);
+        self.collision_rows(model, &q, None, fk, jacobian, lambda, rows);
         if self.settings.midpoint_rows {
             let half = 0.5 * model.sampling_time;
             let qm = q + qd * half;
             let np = self.checker.num_pairs();
-            self.collision_rows(model, &qm, Some(half), jacobian, lambda.get(np..).unwrap_or(&[]), rows);
+            self.collision_rows(
+                model,
+                &qm,
+                Some(half),
+                None,
+                jacobian,
+                lambda.get(np..).unwrap_or(&[]),
+                rows,
+            );
         }
         let l = &self.limits;
         let pm = self.settings.position_margin;
@@ -202,18 +225,30 @@ impl Constraints {
     }
 
     /// Collision rows at `q`; with `half = Some(Ts/2)`, `q` is the half-step configuration
-    /// `q + q̇ Ts/2` and the gradient gains the velocity entries `∂d/∂q · Ts/2`.
+    /// `q + q̇ Ts/2` and the gradient gains the velocity entries `∂d/∂q · Ts/2`. With
+    /// `fk = Some(data)`, `data` holds the forward kinematics of `q`.
+    #[allow(clippy::too_many_arguments)]
     fn collision_rows(
         &mut self,
         model: &Model,
         q: &JointVector,
         half: Option<f64>,
+        fk: Option<&Data>,
         jacobian: bool,
         lambda: &[f64],
         rows: &mut impl RowSink,
     ) {
         // Isometries only for the bodies of the pairs queried below (same bits).
-        self.checker.update_lazy(model, &mut self.data, q);
+        let data = match fk {
+            Some(data) => {
+                self.checker.update_lazy_after_fk(model, data, q);
+                data
+            }
+            None => {
+                self.checker.update_lazy(model, &mut self.data, q);
+                &self.data
+            }
+        };
         for i in 0..self.checker.num_pairs() {
             let (body, obstacle) = self.checker.pairs()[i];
             let margin =
@@ -228,7 +263,7 @@ impl Constraints {
                 rows.push_row(margin - p.distance, &[]);
                 continue;
             }
-            let g = self.checker.distance_gradient(model, &self.data, &p);
+            let g = self.checker.distance_gradient(model, data, &p);
             match half {
                 None => {
                     let e: [Entry; NQ] = std::array::from_fn(|j| (j, -g[j]));
@@ -274,15 +309,36 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut Vec<ConstraintRow>,
     ) {
-        self.stage_into(model, k, n, x, u, jacobian, lambda, rows);
+        self.stage_into(model, None, k, n, x, u, jacobian, lambda, rows);
+    }
+
+    /// [`Self::stage`] with `fk = Some(data)`: `data` holds the forward kinematics of `x`'s
+    /// configuration (e.g. left there by the dynamics), which the collision rows then use
+    /// instead of computing it again (same bits).
+    #[allow(clippy::too_many_arguments)]
+    pub fn stage_with_fk(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut Vec<ConstraintRow>,
+    ) {
+        self.stage_into(model, fk, k, n, x, u, jacobian, lambda, rows);
     }
 
     /// The values of [`Self::stage`]'s rows (no gradients), bit for bit the same, without
-    /// writing whole rows: what the line search needs. Clears `values` first.
+    /// writing whole rows: what the line search needs. `fk` as in [`Self::stage_with_fk`].
+    /// Clears `values` first.
     #[allow(clippy::too_many_arguments)]
     pub fn stage_values(
         &mut self,
         model: &Model,
+        fk: Option<&Data>,
         k: usize,
         n: usize,
         x: &State,
@@ -290,13 +346,14 @@ impl Constraints {
         lambda: &[f64],
         values: &mut Vec<f64>,
     ) {
-        self.stage_into(model, k, n, x, u, false, lambda, values);
+        self.stage_into(model, fk, k, n, x, u, false, lambda, values);
     }
 
     #[allow(clippy::too_many_arguments)]
     fn stage_into(
         &mut self,
         model: &Model,
+        fk: Option<&Data>,
         k: usize,
         n: usize,
         x: &State,
@@ -307,7 +364,7 @@ impl Constraints {
     ) {
         rows.clear_rows();
         if k > 0 {
-            self.state_rows(model, x, jacobian, lambda, rows);
+            self.state_rows_with(model, fk, x, jacobian, lambda, rows);
         }
         if k < n {
             self.control_rows(u, jacobian, rows);

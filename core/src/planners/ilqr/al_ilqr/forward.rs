@@ -99,7 +99,9 @@ impl AlIlqr<'_> {
                 self.cand_x[k + 1] = step(self.model, &mut self.data, &x, &u);
             }
             let u = self.cand_u.get(k).copied().unwrap_or_else(ActuatedVector::zeros);
-            self.constraints.stage_values(self.model, k, n, &x, &u, &self.lambda[k], &mut values);
+            // For k < N the step just ran the kinematics of x_k on `self.data`.
+            let fk = (k < n).then_some(&self.data);
+            self.constraints.stage_values(self.model, fk, k, n, &x, &u, &self.lambda[k], &mut values);
             if k > 0 {
                 // Tunnelling guard: a step that pushes a body deep into an obstacle it
                 // was not already inside is rejected (the penetration normal of a thin

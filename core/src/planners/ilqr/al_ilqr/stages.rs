@@ -75,7 +75,9 @@ impl Worker {
             }
             let t1 = Instant::now();
             let lambda = it.lambda.get(k).map_or(&[][..], |l| &l[..]);
-            self.constraints.stage(it.model, k, it.n, &it.xs[k], u, true, lambda, rows);
+            // For k < N the linearisation left the kinematics of x_k in the scratch.
+            let fk = (k < it.n).then_some(&self.scratch.data);
+            self.constraints.stage_with_fk(it.model, fk, k, it.n, &it.xs[k], u, true, lambda, rows);
             self.dynamics_s += (t1 - t0).as_secs_f64();
             self.constraints_s += t1.elapsed().as_secs_f64();
         }
