@@ -148,6 +148,41 @@ fn culled_collision_rows_are_inactive_upper_bounds() {
     }
 }
 
+/// The line search's values-only rows and the rows that reuse the kinematics the dynamics
+/// left in `data` are bit for bit those of [`Constraints::stage`], culled or exact.
+#[test]
+fn reused_kinematics_and_values_only_rows_are_the_same_bits() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let mut c = Constraints::new(&model, &scene, ConstraintSettings::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut data = Data::new(&model);
+    let (mut plain, mut reused, mut values) = (Vec::new(), Vec::new(), Vec::new());
+    let exact = vec![1.0; c.num_state() + Constraints::num_control()];
+    for t in 0..40 {
+        let (x, u) = random_state(&model, &mut rng);
+        let lambda: &[f64] = if t % 2 == 0 { &exact } else { &[] };
+        for jacobian in [true, false] {
+            c.stage(&model, 1, 80, &x, &u, jacobian, lambda, &mut plain);
+            // The rollout step runs the kinematics of x's configuration on `data`.
+            step(&model, &mut data, &x, &u);
+            c.stage_with_fk(&model, Some(&data), 1, 80, &x, &u, jacobian, lambda, &mut reused);
+            assert_eq!(plain.len(), reused.len());
+            for (a, b) in plain.iter().zip(&reused) {
+                assert_eq!(a.value.to_bits(), b.value.to_bits());
+                assert_eq!(a.len, b.len);
+                for k in 0..a.len {
+                    assert_eq!(a.index[k], b.index[k]);
+                    assert_eq!(a.coef[k].to_bits(), b.coef[k].to_bits());
+                }
+            }
+            c.stage_values(&model, Some(&data), 1, 80, &x, &u, lambda, &mut values);
+            assert!(plain.iter().zip(&values).all(|(a, v)| a.value.to_bits() == v.to_bits()));
+            assert_eq!(plain.len(), values.len());
+        }
+    }
+}
+
 /// The truck's boxes get `truck_margin`, every other obstacle `collision_margin`: each
 /// collision row is `margin − d` with `d` the checker's own signed distance of the pair.
 #[test]
