@@ -331,6 +331,33 @@ fn shift_to_the_prediction_equals_a_fresh_rollout() {
     }
 }
 
+/// A deferred shift followed by a solve gives the iterates of the incremental shift
+/// (relinearisation of the new stages only) bit for bit.
+#[test]
+fn deferred_shift_then_solve_equals_incremental_shift() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let x0 = start_state(&model);
+    let mut a = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
+    a.initialize(&x0, lift_swing_guess(&model, &x0, &goal, 80));
+    a.solve_with(6, 2);
+    let mut b = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
+    b.initialize(&x0, lift_swing_guess(&model, &x0, &goal, 80));
+    b.solve_with(6, 2);
+    for _ in 0..3 {
+        let x1 = a.xs[1];
+        a.shift(&x1);
+        b.shift_deferred(&x1);
+        assert_eq!(a.xs, b.xs);
+    }
+    let (ra, rb) = (a.solve_with(2, 1), b.solve_with(2, 1));
+    assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
+    assert_eq!(ra.max_violation.to_bits(), rb.max_violation.to_bits());
+    assert_eq!(a.xs, b.xs);
+    assert_eq!(a.us, b.us);
+}
+
 /// `GoalCheck::reached` (joint tolerances first) agrees with `GoalTolerance::holds` of
 /// the full measure, on states around the goal.
 #[test]

@@ -177,6 +177,8 @@ pub struct AlIlqr<'m> {
     rho: f64,
     cand_x: Vec<State>,
     cand_u: Vec<ActuatedVector>,
+    /// The linearisation (`a`, `b`, `rows`) is out of date after [`Self::shift_deferred`].
+    stale: bool,
     /// Row values of one candidate stage (line search).
     scratch_values: Vec<f64>,
     /// `lower_rest[k]`: lower bound of the AL cost of stages k..=N whatever the
@@ -212,6 +214,7 @@ impl<'m> AlIlqr<'m> {
             rho: settings.regularization_initial,
             cand_x: Vec::new(),
             cand_u: Vec::new(),
+            stale: false,
             scratch_values: Vec::new(),
             lower_rest: Vec::new(),
             profile: IlqrProfile::default(),
@@ -232,6 +235,7 @@ impl<'m> AlIlqr<'m> {
         self.xs = rollout(self.model, &mut self.data, x0, &self.us);
         self.rows = vec![Vec::new(); n + 1];
         self.lambda.clear();
+        self.stale = false;
         self.linearize_all();
         self.lambda = self.rows.iter().map(|r| vec![0.0; r.len()]).collect();
         self.mu = self.rows.iter().map(|r| vec![self.settings.penalty_initial; r.len()]).collect();
@@ -243,6 +247,28 @@ impl<'m> AlIlqr<'m> {
     /// control is set to zero. Where `x0` equals the predicted `x_1` (an exact model),
     /// the shifted trajectory is the old one and only the new last stages are linearised.
     pub fn shift(&mut self, x0: &State) {
+        self.shift_with(x0, false);
+    }
+
+    /// [`Self::shift`] without relinearising: the trajectory, controls and multipliers
+    /// move as there, the dynamics Jacobians and constraint rows are marked out of date and
+    /// remade by the next solve (or [`Self::ensure_linearized`]). For an MPC that will not
+    /// re-solve again (its plan already reaches the goal) the linearisation of the new
+    /// stages would be thrown away. Until then the constraint values
+    /// ([`Self::max_violation`], [`Self::worst_constraint`]) are those before the shift.
+    pub fn shift_deferred(&mut self, x0: &State) {
+        self.shift_with(x0, true);
+    }
+
+    /// Remake the linearisation if a [`Self::shift_deferred`] left it out of date.
+    pub fn ensure_linearized(&mut self) {
+        if self.stale {
+            self.stale = false;
+            self.linearize_all();
+        }
+    }
+
+    fn shift_with(&mut self, x0: &State, defer: bool) {
         let t0 = Instant::now();
         let n = self.settings.horizon;
         self.us.rotate_left(1);
@@ -277,7 +303,10 @@ impl<'m> AlIlqr<'m> {
         last.clear();
         last.extend_from_slice(before);
         before.extend(std::iter::repeat_n(self.settings.penalty_initial, nc));
-        if same {
+        if defer || self.stale {
+            self.stale = true;
+            self.profile.shift_s += t0.elapsed().as_secs_f64();
+        } else if same {
             self.a.rotate_left(1);
             self.b.rotate_left(1);
             self.rows.rotate_left(1);
@@ -314,6 +343,7 @@ impl<'m> AlIlqr<'m> {
 
     /// Solve with at most `max_iterations` iLQR iterations and `max_outer` dual updates.
     pub fn solve_with(&mut self, max_iterations: usize, max_outer: usize) -> SolveReport {
+        self.ensure_linearized();
         let s = self.settings;
         let mut iterations = 0;
         let mut inner_costs = Vec::new();
@@ -460,6 +490,7 @@ impl<'m> AlIlqr<'m> {
 
     /// λ ← clamp(λ + μ c, 0, λ_max), μ ← min(scale · μ, μ_max) (scale 1: multipliers only).
     pub fn dual_update_with(&mut self, scale: f64) {
+        self.ensure_linearized();
         let s = self.settings;
         for k in 0..self.rows.len() {
             for (i, r) in self.rows[k].iter().enumerate() {

@@ -290,8 +290,8 @@ fn plan_mpc_guessed(
     let mut max_control_ratio: f64 = 0.0;
     let tol = settings.tolerance;
     let measure = |data: &mut Data, x: &State| goal.measure(model, data, x);
-    let mut m = measure(&mut data, &x);
     let reached = |m: GoalDistance| tol.holds(&m);
+    let mut arrived = reached(measure(&mut data, &x));
     // Does the current plan reach the goal, feasibly and without clamped controls?
     let plan_reaches_goal = |solver: &AlIlqr, data: &mut Data| {
         settings.stop_resolving_at_goal
@@ -306,7 +306,7 @@ fn plan_mpc_guessed(
     let mut plan_done = plan_reaches_goal(&solver, &mut data);
     let mut steps = 0;
     let mut cancelled = false;
-    while !reached(m) && steps < settings.step_cap {
+    while !arrived && steps < settings.step_cap {
         if control.cancelled() {
             cancelled = true;
             break;
@@ -339,10 +339,17 @@ fn plan_mpc_guessed(
         qds.push(qd);
         us.push(u);
         steps += 1;
-        solver.shift(&x);
-        m = measure(&mut data, &x);
+        if plan_done {
+            // No re-solve will follow: the new stages need no linearisation.
+            solver.shift_deferred(&x);
+        } else {
+            solver.shift(&x);
+        }
+        // The joint tolerances first; energy and gripper only near the goal (same boolean).
+        arrived = goal.reached(model, &mut data, &x, &tol);
         step_latency_s.push(t_step.elapsed().as_secs_f64());
     }
+    let m = measure(&mut data, &x);
     let success = reached(m);
     let stop = if cancelled {
         RunControl::cancelled_reason(format!("cancelled after {steps} steps"))
