@@ -448,3 +448,23 @@ fn grapple_energy_is_normalised_to_90_degrees() {
     assert_eq!(e.kinetic, e2.kinetic);
     println!("grapple energy reference (90°): {:.2} J", e0.reference);
 }
+
+/// The q5, q6 rows of the mass matrix without the rest of the CRBA are bit for bit the
+/// full CRBA's.
+#[test]
+fn non_actuated_rows_are_the_full_crba_rows() {
+    let model = Model::default_crane();
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut data = Data::new(&model);
+    for _ in 0..50 {
+        let q = random_q(&mut rng, &model);
+        forward_kinematics(&model, &mut data, &q);
+        let full = dynamics::crba_after_fk(&model, &mut data);
+        let rows = dynamics::non_actuated_rows_after_fk(&model, &mut data);
+        for (r, &i) in NON_ACTUATED.iter().enumerate() {
+            for j in 0..NQ {
+                assert_eq!(rows[(r, j)].to_bits(), full[(i, j)].to_bits(), "row {i}, column {j}");
+            }
+        }
+    }
+}

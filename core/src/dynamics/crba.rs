@@ -116,3 +116,54 @@ pub(super) fn non_actuated_block_after_fk<T: Real>(model: &Model, data: &mut Dat
     }
     d
 }
+
+/// The rows q5, q6 of the mass matrix (`2 × 7`, columns in natural order), on placements
+/// already in `data`, bit for bit those of [`crba_after_fk`]: only the composite inertias
+/// of the grapple's subtree are formed, and only the pairs (body, ancestor) that touch a
+/// non-actuated coordinate are carried up the chain, in the order of the full algorithm (no
+/// body before the first non-actuated one, nor any of its ancestors, has a non-actuated
+/// coordinate). Uses `data.composite` as scratch.
+pub fn non_actuated_rows_after_fk(model: &Model, data: &mut Data) -> nalgebra::SMatrix<f64, 2, 7> {
+    check_data(model, data);
+    let mut d = nalgebra::SMatrix::<f64, 2, 7>::zeros();
+    let n = model.bodies.len();
+    let Some(first) = first_non_actuated_body(model) else {
+        return d;
+    };
+    let slot = |coord: usize| NON_ACTUATED.iter().position(|&c| c == coord);
+    for i in first..n {
+        data.composite[i] = lift_inertia(&model.bodies[i].inertia);
+    }
+    for i in (first + 1..n).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let moved = data.composite[i].transformed(parent_placement(data, i));
+            data.composite[p] = data.composite[p].added(&moved);
+        }
+    }
+    for (i, body) in model.bodies.iter().enumerate().skip(first) {
+        let mi = multiplier::<f64>(body);
+        let si = slot(body.coord);
+        let mut f = data.composite[i].mul_motion(&motion_subspace(body));
+        if let Some(r) = si {
+            d[(r, body.coord)] += motion_subspace::<f64>(body).dot(&f) * mi * mi;
+        }
+        let mut j = i;
+        while let Some(p) = model.bodies[j].parent {
+            f = parent_placement(data, j).act_force(&f);
+            j = p;
+            let bj = &model.bodies[j];
+            let sj = slot(bj.coord);
+            if si.is_none() && sj.is_none() {
+                continue;
+            }
+            let dij = motion_subspace::<f64>(bj).dot(&f) * mi * multiplier::<f64>(bj);
+            if let Some(r) = si {
+                d[(r, bj.coord)] += dij;
+            }
+            if let Some(r) = sj {
+                d[(r, body.coord)] += dij;
+            }
+        }
+    }
+    d
+}

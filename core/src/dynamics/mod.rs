@@ -49,7 +49,7 @@ mod rnea;
 mod tangent;
 mod underactuated;
 
-pub use crba::{crba, crba_after_fk, mass_matrix_and_bias};
+pub use crba::{crba, crba_after_fk, mass_matrix_and_bias, non_actuated_rows_after_fk};
 pub use energy::{GrappleEnergy, grapple_energy};
 pub use rnea::{bias, gravity, rnea};
 pub use tangent::{StateJacobian, StateTangents, non_actuated_jacobian_after_fk};

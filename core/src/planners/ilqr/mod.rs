@@ -26,7 +26,8 @@ pub use constraints::{ConstraintRow, ConstraintSettings, Constraints};
 pub use profile::IlqrProfile;
 
 use crate::dynamics::{
-    NX, State, StateTangents, crba_after_fk, integrate, non_actuated_jacobian_after_fk, split_state,
+    NX, State, StateTangents, integrate, non_actuated_jacobian_after_fk, non_actuated_rows_after_fk,
+    split_state,
 };
 use crate::kinematics::forward_kinematics;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NA, NON_ACTUATED, NQ};
@@ -72,7 +73,8 @@ pub fn linearize(
     forward_kinematics(model, &mut scratch.data, &q);
     let (na, dna) =
         non_actuated_jacobian_after_fk(model, &mut scratch.data, &mut scratch.tangents, &q, &qd, u);
-    let m = crba_after_fk(model, &mut scratch.data);
+    // Rows q5, q6 of the mass matrix (the same bits as the full CRBA's).
+    let m = non_actuated_rows_after_fk(model, &mut scratch.data);
 
     let ts = model.sampling_time;
     let half = 0.5 * ts * ts;
@@ -89,8 +91,8 @@ pub fn linearize(
     }
     // D_na⁻¹ (2×2, positive definite principal block) times D_na,a.
     let [i5, i6] = NON_ACTUATED;
-    let d_na = nalgebra::Matrix2::new(m[(i5, i5)], m[(i5, i6)], m[(i6, i5)], m[(i6, i6)]);
-    let d_na_a = SMatrix::<f64, 2, NA>::from_fn(|r, k| m[(NON_ACTUATED[r], ACTUATED[k])]);
+    let d_na = nalgebra::Matrix2::new(m[(0, i5)], m[(0, i6)], m[(1, i5)], m[(1, i6)]);
+    let d_na_a = SMatrix::<f64, 2, NA>::from_fn(|r, k| m[(r, ACTUATED[k])]);
     let d_na_inv = d_na.try_inverse().expect("D_na is positive definite");
     let du = -(d_na_inv * d_na_a);
     for (r, &i) in NON_ACTUATED.iter().enumerate() {
