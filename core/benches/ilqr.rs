@@ -3,6 +3,7 @@
 //! Run: `cargo bench -p craneplan --bench ilqr` (env `ILQR_GOALS`, default 20; `ILQR_RESOLVE` iterations per re-solve,
 //! default 1; `ILQR_EVERY` re-solve period in steps, default 1; `ILQR_ALWAYS_RESOLVE` set:
 //! re-solve at every step even once the plan reaches the goal;
+//! `ILQR_SETTINGS` = MpcSettings as JSON (missing fields default);
 //! `ILQR_SCENES` = comma list of `none`, `wall`, `wall-behind` (wall scene, only goals
 //! in the wall's shadow: behind it and below its top); default `none,wall`).
 //!
@@ -68,6 +69,7 @@ fn add(total: &mut IlqrProfile, p: &IlqrProfile) {
     total.backward_s += p.backward_s;
     total.forward_s += p.forward_s;
     total.forward_rollouts += p.forward_rollouts;
+    total.forward_stages += p.forward_stages;
     total.shift_s += p.shift_s;
 }
 
@@ -75,7 +77,11 @@ fn main() {
     let goals: usize = std::env::var("ILQR_GOALS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
     let scenes = std::env::var("ILQR_SCENES").unwrap_or_else(|_| "none,wall".into());
     let model = Model::default_crane();
-    let mut settings = MpcSettings::default();
+    // `ILQR_SETTINGS`: MPC settings as JSON (missing fields: defaults), e.g.
+    // `{"ilqr":{"regularization_min":1e-4}}`, for trying settings without a rebuild.
+    let mut settings: MpcSettings = std::env::var("ILQR_SETTINGS")
+        .map(|j| serde_json::from_str(&j).expect("ILQR_SETTINGS: MpcSettings as JSON"))
+        .unwrap_or_default();
     if let Some(n) = std::env::var("ILQR_RESOLVE").ok().and_then(|s| s.parse().ok()) {
         settings.resolve_iterations = n;
     }
@@ -212,7 +218,7 @@ fn main() {
         println!(
             "LATENCY {name}: MPC step median {:.3} ms, p95 {:.3} ms, max {:.3} ms ({} steps); \
              re-solving steps (per goal the longest, as many as its re-solve iterations) median {:.3} ms, max {:.3} ms; first solve median {:.1} ms, max {:.1} ms; \
-             iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts and {:.2} linearisations per iteration)",
+             iLQR iteration median {:.2} ms ({} iterations, {:.1} line-search rollouts of {:.1} stages on average and {:.2} linearisations per iteration)",
             1e3 * quantile(&mut step_lat, 0.5),
             1e3 * quantile(&mut step_lat, 0.95),
             1e3 * quantile(&mut step_lat, 1.0),
@@ -224,6 +230,7 @@ fn main() {
             1e3 * quantile(&mut per_iter, 0.5),
             t.iterations,
             t.forward_rollouts as f64 / t.iterations as f64,
+            t.forward_stages as f64 / t.forward_rollouts as f64,
             t.linearizations as f64 / t.iterations as f64,
         );
         println!(

@@ -52,6 +52,30 @@ impl ConstraintRow {
     }
 }
 
+/// Where the row builders write: whole rows ([`ConstraintRow`]) or values only (`f64`).
+pub trait RowSink {
+    fn clear_rows(&mut self);
+    fn push_row(&mut self, value: f64, entries: &[Entry]);
+}
+
+impl RowSink for Vec<ConstraintRow> {
+    fn clear_rows(&mut self) {
+        self.clear();
+    }
+    fn push_row(&mut self, value: f64, entries: &[Entry]) {
+        self.push(ConstraintRow::new(value, entries));
+    }
+}
+
+impl RowSink for Vec<f64> {
+    fn clear_rows(&mut self) {
+        self.clear();
+    }
+    fn push_row(&mut self, value: f64, _entries: &[Entry]) {
+        self.push(value);
+    }
+}
+
 /// Margins of the constraints (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
@@ -140,15 +164,38 @@ impl Constraints {
         x: &State,
         jacobian: bool,
         lambda: &[f64],
-        rows: &mut Vec<ConstraintRow>,
+        rows: &mut impl RowSink,
+    ) {
+        self.state_rows_with(model, None, x, jacobian, lambda, rows);
+    }
+
+    /// [`Self::state_rows`]; with `fk = Some(data)`, the placements of `x`'s configuration
+    /// are taken from `data` (where `forward_kinematics` of it has run) instead of being
+    /// computed again.
+    fn state_rows_with(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        x: &State,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut impl RowSink,
     ) {
         let (q, qd) = split_state(x);
-        self.collision_rows(model, &q, None, jacobian, lambda, rows);
+        self.collision_rows(model, &q, None, fk, jacobian, lambda, rows);
         if self.settings.midpoint_rows {
             let half = 0.5 * model.sampling_time;
             let qm = q + qd * half;
             let np = self.checker.num_pairs();
-            self.collision_rows(model, &qm, Some(half), jacobian, lambda.get(np..).unwrap_or(&[]), rows);
+            self.collision_rows(
+                model,
+                &qm,
+                Some(half),
+                None,
+                jacobian,
+                lambda.get(np..).unwrap_or(&[]),
+                rows,
+            );
         }
         let l = &self.limits;
         let pm = self.settings.position_margin;
@@ -156,15 +203,15 @@ impl Constraints {
         for j in 0..NQ {
             let (up, low) = (q[j] - (hi[j] - pm), (lo[j] + pm) - q[j]);
             if !jacobian {
-                rows.push(ConstraintRow::new(up, &[]));
-                rows.push(ConstraintRow::new(low, &[]));
+                rows.push_row(up, &[]);
+                rows.push_row(low, &[]);
             } else if j == 4 && l.q5_relative_to_hanging {
                 // hi5 = hi5_rel + π/2 − q2 − q3: ∂(q5 − hi5)/∂q2 = ∂/∂q3 = +1.
-                rows.push(ConstraintRow::new(up, &[(4, 1.0), (1, 1.0), (2, 1.0)]));
-                rows.push(ConstraintRow::new(low, &[(4, -1.0), (1, -1.0), (2, -1.0)]));
+                rows.push_row(up, &[(4, 1.0), (1, 1.0), (2, 1.0)]);
+                rows.push_row(low, &[(4, -1.0), (1, -1.0), (2, -1.0)]);
             } else {
-                rows.push(ConstraintRow::new(up, &[(j, 1.0)]));
-                rows.push(ConstraintRow::new(low, &[(j, -1.0)]));
+                rows.push_row(up, &[(j, 1.0)]);
+                rows.push_row(low, &[(j, -1.0)]);
             }
         }
         let f = self.settings.limit_fraction;
@@ -172,64 +219,77 @@ impl Constraints {
             let v = f * l.velocity[j];
             let (gu, gl) = ([(NQ + j, 1.0)], [(NQ + j, -1.0)]);
             let (eu, el): (&[Entry], &[Entry]) = if jacobian { (&gu, &gl) } else { (&[], &[]) };
-            rows.push(ConstraintRow::new(qd[j] - v, eu));
-            rows.push(ConstraintRow::new(-v - qd[j], el));
+            rows.push_row(qd[j] - v, eu);
+            rows.push_row(-v - qd[j], el);
         }
     }
 
     /// Collision rows at `q`; with `half = Some(Ts/2)`, `q` is the half-step configuration
-    /// `q + q̇ Ts/2` and the gradient gains the velocity entries `∂d/∂q · Ts/2`.
+    /// `q + q̇ Ts/2` and the gradient gains the velocity entries `∂d/∂q · Ts/2`. With
+    /// `fk = Some(data)`, `data` holds the forward kinematics of `q`.
+    #[allow(clippy::too_many_arguments)]
     fn collision_rows(
         &mut self,
         model: &Model,
         q: &JointVector,
         half: Option<f64>,
+        fk: Option<&Data>,
         jacobian: bool,
         lambda: &[f64],
-        rows: &mut Vec<ConstraintRow>,
+        rows: &mut impl RowSink,
     ) {
-        self.checker.update(model, &mut self.data, q);
+        // Isometries only for the bodies of the pairs queried below (same bits).
+        let data = match fk {
+            Some(data) => {
+                self.checker.update_lazy_after_fk(model, data, q);
+                data
+            }
+            None => {
+                self.checker.update_lazy(model, &mut self.data, q);
+                &self.data
+            }
+        };
         for i in 0..self.checker.num_pairs() {
             let (body, obstacle) = self.checker.pairs()[i];
             let margin =
                 if self.truck_pair[i] { self.settings.truck_margin } else { self.settings.collision_margin };
             let gap = self.checker.aabb_gap_at_update(body, obstacle);
             if gap > margin && lambda.get(i).is_none_or(|&l| l == 0.0) {
-                rows.push(ConstraintRow::new(margin - gap, &[]));
+                rows.push_row(margin - gap, &[]);
                 continue;
             }
             let p = self.checker.pair_at_update(body, obstacle);
             if !jacobian {
-                rows.push(ConstraintRow::new(margin - p.distance, &[]));
+                rows.push_row(margin - p.distance, &[]);
                 continue;
             }
-            let g = self.checker.distance_gradient(model, &self.data, &p);
+            let g = self.checker.distance_gradient(model, data, &p);
             match half {
                 None => {
                     let e: [Entry; NQ] = std::array::from_fn(|j| (j, -g[j]));
-                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                    rows.push_row(margin - p.distance, &e);
                 }
                 Some(h) => {
                     let e: [Entry; 2 * NQ] =
                         std::array::from_fn(|j| if j < NQ { (j, -g[j]) } else { (j, -g[j - NQ] * h) });
-                    rows.push(ConstraintRow::new(margin - p.distance, &e));
+                    rows.push_row(margin - p.distance, &e);
                 }
             }
         }
     }
 
     /// Append the control rows at `u` to `rows`.
-    pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut Vec<ConstraintRow>) {
+    pub fn control_rows(&self, u: &ActuatedVector, jacobian: bool, rows: &mut impl RowSink) {
         let f = self.settings.limit_fraction;
         for i in 0..NA {
             let a = f * self.limits.acceleration[i];
             let idx = NX + i;
             if jacobian {
-                rows.push(ConstraintRow::new(u[i] - a, &[(idx, 1.0)]));
-                rows.push(ConstraintRow::new(-a - u[i], &[(idx, -1.0)]));
+                rows.push_row(u[i] - a, &[(idx, 1.0)]);
+                rows.push_row(-a - u[i], &[(idx, -1.0)]);
             } else {
-                rows.push(ConstraintRow::new(u[i] - a, &[]));
-                rows.push(ConstraintRow::new(-a - u[i], &[]));
+                rows.push_row(u[i] - a, &[]);
+                rows.push_row(-a - u[i], &[]);
             }
         }
     }
@@ -249,9 +309,62 @@ impl Constraints {
         lambda: &[f64],
         rows: &mut Vec<ConstraintRow>,
     ) {
-        rows.clear();
+        self.stage_into(model, None, k, n, x, u, jacobian, lambda, rows);
+    }
+
+    /// [`Self::stage`] with `fk = Some(data)`: `data` holds the forward kinematics of `x`'s
+    /// configuration (e.g. left there by the dynamics), which the collision rows then use
+    /// instead of computing it again (same bits).
+    #[allow(clippy::too_many_arguments)]
+    pub fn stage_with_fk(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut Vec<ConstraintRow>,
+    ) {
+        self.stage_into(model, fk, k, n, x, u, jacobian, lambda, rows);
+    }
+
+    /// The values of [`Self::stage`]'s rows (no gradients), bit for bit the same, without
+    /// writing whole rows: what the line search needs. `fk` as in [`Self::stage_with_fk`].
+    /// Clears `values` first.
+    #[allow(clippy::too_many_arguments)]
+    pub fn stage_values(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        lambda: &[f64],
+        values: &mut Vec<f64>,
+    ) {
+        self.stage_into(model, fk, k, n, x, u, false, lambda, values);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn stage_into(
+        &mut self,
+        model: &Model,
+        fk: Option<&Data>,
+        k: usize,
+        n: usize,
+        x: &State,
+        u: &ActuatedVector,
+        jacobian: bool,
+        lambda: &[f64],
+        rows: &mut impl RowSink,
+    ) {
+        rows.clear_rows();
         if k > 0 {
-            self.state_rows(model, x, jacobian, lambda, rows);
+            self.state_rows_with(model, fk, x, jacobian, lambda, rows);
         }
         if k < n {
             self.control_rows(u, jacobian, rows);
