@@ -415,7 +415,7 @@ impl CollisionChecker {
 
 /// [`forward_kinematics`](crate::kinematics::forward_kinematics) of the model bodies up to
 /// index `last` (a body's parents come before it), the same placements.
-fn kinematics_prefix(model: &Model, data: &mut Data, q: &JointVector, last: Option<usize>) {
+pub(super) fn kinematics_prefix(model: &Model, data: &mut Data, q: &JointVector, last: Option<usize>) {
     let Some(last) = last else { return };
     for (i, body) in model.bodies.iter().enumerate().take(last + 1) {
         let local = local_placement(body, joint_value(body, q));

@@ -32,9 +32,11 @@
 
 mod bound;
 mod convex;
+mod lanes;
 mod overlap;
 
 pub use bound::{ClearanceMemo, MARGIN as CERTIFICATE_MARGIN};
+pub use lanes::{LANES, LaneFilter};
 pub use overlap::{DEFAULT_OVERLAP_DEPTH, OverlapVolume};
 
 use crate::kinematics::{forward_kinematics, frame_placement, point_jacobian};

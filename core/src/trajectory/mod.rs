@@ -326,6 +326,19 @@ impl HangingOffset {
         [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
     }
 
+    /// [`Self::offset`] without `rem_euclid` (the same interpolation, the wrap computed
+    /// with `floor`): within ~1e-15 of it, not its bits; for the batched far-pair filter.
+    #[inline(always)]
+    pub(crate) fn offset_close(&self, q7: f64) -> [f64; 2] {
+        let n = self.table.len() - 1;
+        let turns = (q7 + PI) * (0.5 / PI);
+        let u = (turns - turns.floor()) * n as f64;
+        let i = (u.max(0.0) as usize).min(n - 1);
+        let f = u - i as f64;
+        let (a, b) = (self.table[i], self.table[i + 1]);
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+    }
+
     /// Full configuration with the grapple hanging (plumb value plus the tabulated offset).
     pub fn configuration(&self, qa: &ActuatedVector) -> JointVector {
         let o = self.offset(qa[4]);

@@ -4,9 +4,10 @@
 //! [`is_penalty_free`]).
 
 use super::{Rollouts, ViaPointSpace, VpstoSettings};
-use crate::collision::{ClearanceMemo, CollisionChecker};
+use crate::collision::{ClearanceMemo, CollisionChecker, LANES, LaneFilter};
 use crate::dynamics::grapple_energy;
-use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
+use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NA, NQ};
+use std::f64::consts::FRAC_PI_2;
 use crate::planners::swing::SwingReplay;
 use crate::trajectory::{HangingOffset, Spline, crane_trajectory};
 
@@ -85,6 +86,108 @@ pub(super) fn crane_cost_memo(
         }
     }
     t + penalty / k_pts as f64 * 10.0
+}
+
+/// Scratch of [`crane_costs_filtered`] (one per worker): a checker and kinematics for the
+/// exact queries.
+#[derive(Clone, Debug)]
+pub(super) struct CostScratch {
+    pub(super) checker: CollisionChecker,
+    pub(super) data: Data,
+}
+
+impl CostScratch {
+    pub(super) fn new(model: &Model, checker: &CollisionChecker) -> Self {
+        CostScratch { checker: checker.clone(), data: Data::new(model) }
+    }
+}
+
+/// [`crane_cost`] of every candidate of `ro` into `out`, with the batched far-pair filter:
+/// the K configurations of a candidate go through [`LaneFilter`] in blocks of [`LANES`]
+/// (SIMD lanes, straight from the rollout's positions), and only the phases with a body
+/// the filter cannot certify far are queried exactly, over those bodies
+/// ([`CollisionChecker::clearance_below_bodies`], on the exact configuration). The same
+/// costs, bit for bit: the exact query skips the certified bodies' pairs too, the penalties
+/// are summed in the same order, and a zero limit term (skipped) adds nothing.
+pub(super) fn crane_costs_filtered(
+    model: &Model,
+    settings: &VpstoSettings,
+    hanging: &HangingOffset,
+    filter: &LaneFilter,
+    ro: &Rollouts,
+    out: &mut [f64],
+    scratch: &mut CostScratch,
+) {
+    struct Op<'a> {
+        model: &'a Model,
+        settings: &'a VpstoSettings,
+        hanging: &'a HangingOffset,
+        filter: &'a LaneFilter,
+        ro: &'a Rollouts,
+        out: &'a mut [f64],
+        scratch: &'a mut CostScratch,
+    }
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            let Op { model, settings, hanging, filter, ro, out, scratch } = self;
+            let limits = &model.limits;
+            let v_max: [f64; NA] = std::array::from_fn(|j| limits.velocity[ACTUATED[j]]);
+            let a_max: [f64; NA] = std::array::from_fn(|j| limits.acceleration[j]);
+            // The actuated joints' bounds do not depend on q (only q5's does).
+            let (lo, hi) = limits.position_bounds(&JointVector::zeros());
+            let k_pts = ro.n_phases();
+            let mut world = filter.scratch();
+            let all = filter.all();
+            for (cand, v) in out.iter_mut().enumerate() {
+                let t = ro.duration(cand, &v_max, &a_max);
+                let mut penalty = 0.0;
+                for k0 in (0..k_pts).step_by(LANES) {
+                    let mut q = [[0.0; LANES]; NQ];
+                    for m in 0..LANES {
+                        // A short last block repeats its last phase.
+                        let k = (k0 + m).min(k_pts - 1);
+                        for (j, &i) in ACTUATED.iter().enumerate() {
+                            q[i][m] = ro.position(cand, k, j);
+                        }
+                        let o = hanging.offset_close(q[6][m]);
+                        q[4][m] = Limits::q5_hanging(q[1][m], q[2][m]) + o[0];
+                        q[5][m] = FRAC_PI_2 + o[1];
+                    }
+                    let marks = if filter.enabled() { filter.block(&q, settings.clearance, &mut world) } else { [all; LANES] };
+                    for m in 0..LANES.min(k_pts - k0) {
+                        for &i in &ACTUATED {
+                            let over = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0) / (hi[i] - lo[i]);
+                            if over != 0.0 {
+                                penalty += settings.limit_penalty * over;
+                            }
+                        }
+                        if marks[m] != 0 {
+                            let qa = ActuatedVector::from_fn(|j, _| q[ACTUATED[j]][m]);
+                            let qe = hanging.configuration(&qa);
+                            let CostScratch { checker, data } = scratch;
+                            if let Some(d) =
+                                checker.clearance_below_bodies(model, data, &qe, settings.clearance, marks[m])
+                            {
+                                penalty +=
+                                    settings.collision_penalty + settings.depth_penalty * (settings.clearance - d);
+                            }
+                        }
+                    }
+                }
+                *v = t + penalty / k_pts as f64 * 10.0;
+            }
+        }
+    }
+    assert_eq!(out.len(), ro.n_candidates(), "one cost per candidate");
+    if ro.n_phases() == 0 {
+        for (cand, v) in out.iter_mut().enumerate() {
+            *v = crane_cost(model, settings, hanging, ro, cand, &mut scratch.checker, &mut scratch.data);
+        }
+        return;
+    }
+    pulp::Arch::new().dispatch(Op { model, settings, hanging, filter, ro, out, scratch });
 }
 
 /// Velocity and acceleration limits of the actuated joints q1 q2 q3 q4 q7.

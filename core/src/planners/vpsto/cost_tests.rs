@@ -1,8 +1,9 @@
-//! The crane cost through the clearance memo (as the search runs it: one memo over all
-//! candidates of a population) against the cost with an exact clearance query at every
-//! phase, bit for bit, on random populations in the three scenarios.
+//! The crane cost through the clearance memo (one memo over all candidates of a
+//! population) and through the batched far-pair filter (as the search runs it) against the
+//! cost with an exact clearance query at every phase, bit for bit, on random populations
+//! in the three scenarios.
 
-use super::cost::crane_cost_memo;
+use super::cost::{CostScratch, crane_cost_memo, crane_costs_filtered};
 use super::crane::crane_space;
 use super::{Rollouts, VpstoSettings};
 use crate::collision::{ClearanceMemo, CollisionChecker};
@@ -52,6 +53,7 @@ fn memo_cost_is_the_exact_cost_bit_for_bit() {
         let scenario = Scenario::builtin(name).unwrap();
         let scene = scenario.scene();
         let checker = CollisionChecker::new(&model, &scene);
+        let filter = checker.lane_filter(&model);
         let start = scenario.start_qa_or_default(&model);
         let mut goals = GoalSampler::new(&model, &scene, 5);
         let (mut colliding, mut free) = (0, 0);
@@ -68,6 +70,9 @@ fn memo_cost_is_the_exact_cost_bit_for_bit() {
                 let ro = space.rollout(&pop);
                 let (mut c, mut d, mut memo) = (checker.clone(), Data::new(&model), ClearanceMemo::new());
                 let mut exact = checker.clone();
+                let mut scratch = CostScratch::new(&model, &checker);
+                let mut filtered = vec![0.0; ro.n_candidates()];
+                crane_costs_filtered(&model, &settings, &hanging, &filter, &ro, &mut filtered, &mut scratch);
                 for cand in 0..ro.n_candidates() {
                     let ours =
                         crane_cost_memo(&model, &settings, &hanging, &ro, cand, &mut c, &mut d, &mut memo);
@@ -76,6 +81,12 @@ fn memo_cost_is_the_exact_cost_bit_for_bit() {
                         ours.to_bits(),
                         theirs.to_bits(),
                         "{name} σ {sigma} candidate {cand}: {ours} vs {theirs}"
+                    );
+                    assert_eq!(
+                        filtered[cand].to_bits(),
+                        theirs.to_bits(),
+                        "{name} σ {sigma} candidate {cand}: filtered {} vs {theirs}",
+                        filtered[cand]
                     );
                     let t = ro.duration(cand, &space.v_max, &space.a_max);
                     // One colliding phase weighs 100·10/K = 10 s.

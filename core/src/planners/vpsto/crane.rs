@@ -3,11 +3,11 @@
 //! restarts, and the densely validated [`VpstoResult`] of [`plan`] / [`plan_with`].
 
 use super::cmaes::{Cmaes, CmaesOptions};
-use super::cost::{actuated_limits, add_swing_costs, crane_cost_memo, is_penalty_free};
+use super::cost::{CostScratch, actuated_limits, add_swing_costs, crane_costs_filtered, is_penalty_free};
 pub(super) use super::cost::{colliding_phases, crane_cost};
 use super::optimize::eval_population;
 use super::{Rollouts, ViaPointSpace};
-use crate::collision::{ClearanceMemo, CollisionChecker};
+use crate::collision::CollisionChecker;
 use crate::model::{ACTUATED, ActuatedVector, Data, Model, NA};
 use crate::planners::swing::SwingReplay;
 use crate::planners::validation::{Validation, validate};
@@ -393,18 +393,13 @@ pub(super) fn search(
         active: true,
         seed,
     };
-    // Scratch (checker + Data) pooled across the rayon workers: each task takes one (or
-    // clones the template once) and returns it.
-    let scratch = std::sync::Mutex::new(Vec::<(CollisionChecker, Data, ClearanceMemo)>::new());
+    // Scratch (checker, kinematics, buffers) pooled across the rayon workers: each task
+    // takes one (or clones the template once) and returns it.
+    let scratch = std::sync::Mutex::new(Vec::<CostScratch>::new());
+    let filter = checker.lane_filter(model);
     let cost = |ro: &Rollouts, out: &mut [f64]| {
-        let mut s = scratch
-            .lock()
-            .unwrap()
-            .pop()
-            .unwrap_or_else(|| (checker.clone(), Data::new(model), ClearanceMemo::new()));
-        for (cand, v) in out.iter_mut().enumerate() {
-            *v = crane_cost_memo(model, settings, hanging, ro, cand, &mut s.0, &mut s.1, &mut s.2);
-        }
+        let mut s = scratch.lock().unwrap().pop().unwrap_or_else(|| CostScratch::new(model, checker));
+        crane_costs_filtered(model, settings, hanging, &filter, ro, out, &mut s);
         scratch.lock().unwrap().push(s);
     };
     let mut es = Cmaes::new(x0, options);
