@@ -411,6 +411,36 @@ fn boolean_and_signed_distance_agree() {
     }
 }
 
+/// The folded minimum (pairs far beyond the running minimum not queried) is the minimum
+/// over every pair's signed distance, bit for bit, along random sequences of
+/// configurations that pass far, near and through the obstacles (swinging grapple too).
+#[test]
+fn folded_minimum_is_the_minimum_over_all_pairs() {
+    let model = Model::default_crane();
+    let (mut data, mut data2) = (Data::new(&model), Data::new(&model));
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    for s in [Scenario::none(), Scenario::wall(2.5), Scenario::builtin("trees").unwrap()] {
+        let mut c = CollisionChecker::new(&model, &s.scene());
+        let mut exact = c.clone();
+        let mut negative = 0;
+        for path in 0..60 {
+            let (a, b) = (random_q(&model, &mut rng, path % 2 == 0), random_q(&model, &mut rng, path % 2 == 0));
+            let (mut ours, mut theirs) = (f64::INFINITY, f64::INFINITY);
+            for k in 0..50 {
+                let q = a + (b - a) * (k as f64 / 49.0);
+                ours = c.min_signed_distance_folded(&model, &mut data, &q, ours);
+                for p in exact.signed_distances(&model, &mut data2, &q) {
+                    theirs = theirs.min(p.distance);
+                }
+                assert_eq!(ours.to_bits(), theirs.to_bits(), "{} path {path} step {k}", s.name);
+                assert_eq!(c.collision_free_at_update(), exact.collision_free_at_update());
+            }
+            negative += usize::from(ours < 0.0);
+        }
+        assert!(negative > 5 && negative < 55, "{}: {negative} paths collide", s.name);
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Gradients
 

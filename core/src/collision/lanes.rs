@@ -246,6 +246,7 @@ impl CollisionChecker {
     }
 }
 
+
 /// Obstacle boxes grouped greedily: a box joins the first cluster whose union box is
 /// within [`CLUSTER_GAP`] of it; unbounded boxes (a half-space) stay alone.
 fn clusters(boxes: impl Iterator<Item = ([f64; 3], [f64; 3])>) -> Vec<Cluster> {
@@ -329,49 +330,57 @@ impl LaneFilter {
 
     /// [`Self::near_bodies`] of one block of [`LANES`] configurations (joint-major), with
     /// scratch poses from [`Self::scratch`]. For callers inside a SIMD dispatch of their own;
-    /// requires [`Self::enabled`].
+    /// requires [`Self::enabled`]. (Plain loops throughout: `array::from_fn` and iterator
+    /// adaptors were not inlined into the dispatched function.)
     #[inline(always)]
     pub(crate) fn block(&self, q: &[L; NQ], threshold: f64, world: &mut [Pose]) -> [u64; LANES] {
-        let mut valid = [true; LANES];
+        // 1 for a lane the filter cannot bound (a coordinate beyond MAX_ANGLE or NaN).
+        let mut invalid = [0u64; LANES];
         for q in q {
             for m in 0..LANES {
-                valid[m] &= q[m].abs() <= MAX_ANGLE;
+                invalid[m] |= u64::from(!(q[m].abs() <= MAX_ANGLE));
             }
         }
         self.chain_poses(q, world);
         let reach = threshold + MARGIN;
         let far2 = reach * reach;
         let mut marks = [0u64; LANES];
-        let identity = Pose {
-            r: std::array::from_fn(|k| [if k % 4 == 0 { 1.0 } else { 0.0 }; LANES]),
-            t: [[0.0; LANES]; 3],
-        };
+        let mut lo = [[0.0; LANES]; 3];
+        let mut hi = [[0.0; LANES]; 3];
         for (bi, body) in self.bodies.iter().enumerate() {
-            let w = body.body.map_or(&identity, |i| &world[i]);
-            let (lo, hi) = body_box(w, &body.shape, &q[super::Q4]);
-            let mut near = [false; LANES];
+            match body.body {
+                Some(i) => body_box(&world[i], &body.shape, &q[super::Q4], &mut lo, &mut hi),
+                None => body_box(&IDENTITY, &body.shape, &q[super::Q4], &mut lo, &mut hi),
+            }
+            // 1 for a lane with a near pair (or a NaN gap), else 0.
+            let mut near = [0u64; LANES];
             for cluster in &body.clusters {
                 if cluster.members.len() > 1 {
                     let g2 = gap2(&lo, &hi, &cluster.lo, &cluster.hi);
-                    // Not `<=`: a NaN counts as near.
-                    if (0..LANES).all(|m| g2[m] > far2) {
+                    let mut any = 0u64;
+                    for m in 0..LANES {
+                        any |= u64::from(!(g2[m] > far2));
+                    }
+                    if any == 0 {
                         continue;
                     }
                 }
                 for (omin, omax) in &cluster.members {
                     let g2 = gap2(&lo, &hi, omin, omax);
                     for m in 0..LANES {
-                        near[m] |= !(g2[m] > far2);
+                        near[m] |= u64::from(!(g2[m] > far2));
                     }
                 }
-                if near.iter().all(|&n| n) {
+                let mut every = 1u64;
+                for n in near {
+                    every &= n;
+                }
+                if every != 0 {
                     break;
                 }
             }
             for m in 0..LANES {
-                if near[m] || !valid[m] {
-                    marks[m] |= 1 << bi;
-                }
+                marks[m] |= (near[m] | invalid[m]) << bi;
             }
         }
         marks
@@ -384,14 +393,23 @@ impl LaneFilter {
     fn chain_poses(&self, q: &[L; NQ], world: &mut [Pose]) {
         for i in 0..world.len() {
             let b = &self.chain[i];
-            let x: L = std::array::from_fn(|m| q[b.coord][m] * b.multiplier);
-            let mut pose = match b.parent {
-                Some(p) => compose_const(&world[p], &b.rot, &b.trans),
-                None => Pose {
-                    r: std::array::from_fn(|k| [b.rot_full[k]; LANES]),
-                    t: std::array::from_fn(|k| [b.trans_full[k]; LANES]),
-                },
-            };
+            let mut x = [0.0; LANES];
+            for m in 0..LANES {
+                x[m] = q[b.coord][m] * b.multiplier;
+            }
+            let (done, rest) = world.split_at_mut(i);
+            let pose = &mut rest[0];
+            match b.parent {
+                Some(p) => compose_const(&done[p], &b.rot, &b.trans, pose),
+                None => {
+                    for k in 0..9 {
+                        pose.r[k] = [b.rot_full[k]; LANES];
+                    }
+                    for k in 0..3 {
+                        pose.t[k] = [b.trans_full[k]; LANES];
+                    }
+                }
+            }
             if b.revolute {
                 let (s, c) = sin_cos_lanes(&x);
                 for row in 0..3 {
@@ -408,9 +426,37 @@ impl LaneFilter {
                     }
                 }
             }
-            world[i] = pose;
         }
     }
+}
+
+/// The identity pose (crane bodies fixed to the world).
+const IDENTITY: Pose = Pose {
+    r: [
+        [1.0; LANES],
+        [0.0; LANES],
+        [0.0; LANES],
+        [0.0; LANES],
+        [1.0; LANES],
+        [0.0; LANES],
+        [0.0; LANES],
+        [0.0; LANES],
+        [1.0; LANES],
+    ],
+    t: [[0.0; LANES]; 3],
+};
+
+/// The larger of `a` and `b` (one `maxpd`; the filter's values are finite or ±∞, never
+/// NaN, where it is used).
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// The smaller of `a` and `b` (see [`fmax`]).
+#[inline(always)]
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
 }
 
 /// Squared gap between lane boxes `lo..hi` and a constant box.
@@ -419,24 +465,27 @@ fn gap2(lo: &[L; 3], hi: &[L; 3], omin: &[f64; 3], omax: &[f64; 3]) -> L {
     let mut g2 = [0.0; LANES];
     for k in 0..3 {
         for m in 0..LANES {
-            let g = (omin[k] - hi[k][m]).max(lo[k][m] - omax[k]).max(0.0);
+            let g = fmax(fmax(omin[k] - hi[k][m], lo[k][m] - omax[k]), 0.0);
             g2[m] += g * g;
         }
     }
     g2
 }
 
-/// `w ∘ (rot, trans)` for a constant transform.
+/// `out = w ∘ (rot, trans)` for a constant transform.
 #[inline(always)]
-fn compose_const(w: &Pose, rot: &ConstRot, trans: &ConstTrans) -> Pose {
-    let mut out = Pose { r: [[0.0; LANES]; 9], t: w.t };
+fn compose_const(w: &Pose, rot: &ConstRot, trans: &ConstTrans, out: &mut Pose) {
     match rot {
         ConstRot::Permutation { from, sign } => {
             for col in 0..3 {
+                let sg = sign[col];
                 for row in 0..3 {
+                    let src: L = w.r[3 * from[col] + row];
+                    let mut v = [0.0; LANES];
                     for m in 0..LANES {
-                        out.r[3 * col + row][m] = w.r[3 * from[col] + row][m] * sign[col];
+                        v[m] = src[m] * sg;
                     }
+                    out.r[3 * col + row] = v;
                 }
             }
         }
@@ -452,6 +501,7 @@ fn compose_const(w: &Pose, rot: &ConstRot, trans: &ConstTrans) -> Pose {
             }
         }
     }
+    out.t = w.t;
     for &(k, v) in &trans.0 {
         for row in 0..3 {
             for m in 0..LANES {
@@ -459,29 +509,27 @@ fn compose_const(w: &Pose, rot: &ConstRot, trans: &ConstTrans) -> Pose {
             }
         }
     }
-    out
 }
 
-/// `w.r · p (+ w.t)` for a constant point `p`.
+/// `out = w.r · p (+ w.t)` for a constant point `p`.
 #[inline(always)]
-fn apply(w: &Pose, p: &[f64; 3], translate: bool) -> [L; 3] {
-    std::array::from_fn(|row| {
-        std::array::from_fn(|m| {
+fn apply(w: &Pose, p: &[f64; 3], translate: bool, out: &mut [L; 3]) {
+    for row in 0..3 {
+        for m in 0..LANES {
             let v = w.r[row][m] * p[0] + w.r[3 + row][m] * p[1] + w.r[6 + row][m] * p[2];
-            if translate { v + w.t[row][m] } else { v }
-        })
-    })
+            out[row][m] = if translate { v + w.t[row][m] } else { v };
+        }
+    }
 }
 
-/// World bounding box (min, max per axis) of a crane body with body pose `w` (the
+/// World bounding box (`lo`, `hi` per axis) of a crane body with body pose `w` (the
 /// formulas of `CollisionChecker::update_body`).
 #[inline(always)]
-fn body_box(w: &Pose, shape: &FilterShape, q4: &L) -> ([L; 3], [L; 3]) {
+fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L; 3]) {
     match shape {
         FilterShape::Box { center, rot, half } => {
-            let c = apply(w, center, true);
-            let mut lo = c;
-            let mut hi = c;
+            let mut c = [[0.0; LANES]; 3];
+            apply(w, center, true, &mut c);
             for row in 0..3 {
                 for m in 0..LANES {
                     let mut e = 0.0;
@@ -491,16 +539,18 @@ fn body_box(w: &Pose, shape: &FilterShape, q4: &L) -> ([L; 3], [L; 3]) {
                             + w.r[6 + row][m] * rot[3 * col + 2];
                         e += r.abs() * half[col];
                     }
-                    lo[row][m] -= e;
-                    hi[row][m] += e;
+                    lo[row][m] = c[row][m] - e;
+                    hi[row][m] = c[row][m] + e;
                 }
             }
-            (lo, hi)
         }
         FilterShape::Cylinder { from, to, growth, local, radius } => {
-            let a = apply(w, from, true);
-            let mut b = apply(w, to, true);
-            let g = apply(w, growth, false);
+            let mut a = [[0.0; LANES]; 3];
+            let mut b = [[0.0; LANES]; 3];
+            let mut g = [[0.0; LANES]; 3];
+            apply(w, from, true, &mut a);
+            apply(w, to, true, &mut b);
+            apply(w, growth, false, &mut g);
             let [lf, lt, lg] = local;
             let mut len2 = [0.0; LANES];
             for k in 0..3 {
@@ -510,18 +560,18 @@ fn body_box(w: &Pose, shape: &FilterShape, q4: &L) -> ([L; 3], [L; 3]) {
                     len2[m] += d * d;
                 }
             }
-            let inv_len: L = std::array::from_fn(|m| 1.0 / len2[m].sqrt().max(1e-9));
-            let mut lo = a;
-            let mut hi = a;
+            let mut inv_len = [0.0; LANES];
+            for m in 0..LANES {
+                inv_len[m] = 1.0 / fmax(len2[m].sqrt(), 1e-9);
+            }
             for k in 0..3 {
                 for m in 0..LANES {
                     let axis = (b[k][m] - a[k][m]) * inv_len[m];
-                    let e = radius * (1.0 - axis * axis).max(0.0).sqrt();
-                    lo[k][m] = a[k][m].min(b[k][m]) - e;
-                    hi[k][m] = a[k][m].max(b[k][m]) + e;
+                    let e = radius * fmax(1.0 - axis * axis, 0.0).sqrt();
+                    lo[k][m] = fmin(a[k][m], b[k][m]) - e;
+                    hi[k][m] = fmax(a[k][m], b[k][m]) + e;
                 }
             }
-            (lo, hi)
         }
     }
 }
@@ -680,7 +730,8 @@ mod tests {
             for (m, c) in chunk.iter().enumerate() {
                 exact.update(&model, &mut data, c);
                 for (b, fb) in filter.bodies.iter().enumerate() {
-                    let (lo, hi) = body_box(&world[fb.body.unwrap()], &fb.shape, &q[super::super::Q4]);
+                    let (mut lo, mut hi) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3]);
+                    body_box(&world[fb.body.unwrap()], &fb.shape, &q[super::super::Q4], &mut lo, &mut hi);
                     let (elo, ehi) = exact.body_aabb(b);
                     for k in 0..3 {
                         worst = worst.max((lo[k][m] - elo[k]).abs()).max((hi[k][m] - ehi[k]).abs());

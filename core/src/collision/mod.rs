@@ -382,6 +382,28 @@ impl CollisionChecker {
         min
     }
 
+    /// `bound.min(d_1).min(d_2)…` over the pairs' signed distances at `q` in [`Self::pairs`]
+    /// order (as [`Self::signed_distances`] would give them), bit for bit, without the
+    /// query of a pair whose bounding-box gap is at least [`CERTIFICATE_MARGIN`] and at
+    /// least the running minimum plus that margin: the pair is apart and its distance at
+    /// least that gap (parry's distances come from points on the shapes; rounding ~1e-12
+    /// m), so above the minimum, which `min` keeps. (Overlapping boxes bound nothing: a
+    /// penetration can be deeper than the minimum.) For a running minimum over many configurations (dense validation). Runs
+    /// forward kinematics into `data`; the placements suit [`Self::collision_free_at_update`].
+    pub fn min_signed_distance_folded(&mut self, model: &Model, data: &mut Data, q: &JointVector, bound: f64) -> f64 {
+        self.update_bounds(model, data, q);
+        let mut min = bound;
+        for i in 0..self.pairs.len() {
+            let (b, o) = self.pairs[i];
+            let gap = self.aabb_gap_at_update(b, o);
+            if gap >= CERTIFICATE_MARGIN && gap >= min + CERTIFICATE_MARGIN {
+                continue;
+            }
+            min = min.min(self.pair_at_update(b, o).distance);
+        }
+        min
+    }
+
     /// Signed distances of all checked pairs, in [`Self::pairs`] order. Runs forward
     /// kinematics into `data`, which then suits [`Self::distance_gradient`].
     pub fn signed_distances(&mut self, model: &Model, data: &mut Data, q: &JointVector) -> Vec<PairDistance> {

@@ -54,16 +54,14 @@ pub fn dense_clearance(
     each: &mut dyn FnMut(&JointVector, &JointVector),
 ) -> Clearance {
     let duration = traj.duration();
-    let mut distances = Vec::new();
     let mut c = Clearance { collision_free: true, min_clearance: f64::INFINITY };
     let n = points.max(1);
     for i in 0..n {
         let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
         let (q, qd) = traj.sample(t);
-        checker.signed_distances_into(model, data, &q, &mut distances);
-        for d in &distances {
-            c.min_clearance = c.min_clearance.min(d.distance);
-        }
+        // The running minimum over every pair's signed distance; pairs whose bounding
+        // boxes are farther apart than it are not queried (the same minimum, bit for bit).
+        c.min_clearance = checker.min_signed_distance_folded(model, data, &q, c.min_clearance);
         if !checker.collision_free_at_update() {
             c.collision_free = false;
         }

@@ -158,9 +158,10 @@ pub(super) fn crane_costs_filtered(
                     let marks = if filter.enabled() { filter.block(&q, settings.clearance, &mut world) } else { [all; LANES] };
                     for m in 0..LANES.min(k_pts - k0) {
                         for &i in &ACTUATED {
-                            let over = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0) / (hi[i] - lo[i]);
-                            if over != 0.0 {
-                                penalty += settings.limit_penalty * over;
+                            // The division only for a violation (the same quotient).
+                            let raw = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0);
+                            if raw != 0.0 {
+                                penalty += settings.limit_penalty * (raw / (hi[i] - lo[i]));
                             }
                         }
                         if marks[m] != 0 {
