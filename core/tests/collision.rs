@@ -424,7 +424,8 @@ fn folded_minimum_is_the_minimum_over_all_pairs() {
         let mut exact = c.clone();
         let mut negative = 0;
         for path in 0..60 {
-            let (a, b) = (random_q(&model, &mut rng, path % 2 == 0), random_q(&model, &mut rng, path % 2 == 0));
+            let (a, b) =
+                (random_q(&model, &mut rng, path % 2 == 0), random_q(&model, &mut rng, path % 2 == 0));
             let (mut ours, mut theirs) = (f64::INFINITY, f64::INFINITY);
             for k in 0..50 {
                 let q = a + (b - a) * (k as f64 / 49.0);

@@ -15,6 +15,10 @@
 //! of magnitude below [`MARGIN`] (1e-6 m). A configuration the filter cannot bound (a
 //! coordinate beyond ±[`MAX_ANGLE`], a non-finite value) has every body marked.
 
+// Index loops over the lanes are what vectorises here (iterator adaptors stayed out of
+// line in the dispatched kernel), and `!(a > b)` is meant: a NaN counts as near.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use super::bound::MARGIN;
 use super::{CollisionChecker, LocalShape};
 use crate::model::{Data, JointKind, JointVector, Model, NQ};
@@ -52,7 +56,10 @@ impl Pose {
 enum ConstRot {
     /// Column `j` of the product is `sign[j]` times column `from[j]` of the pose (the
     /// matrix is a signed permutation up to 1e-15).
-    Permutation { from: [usize; 3], sign: [f64; 3] },
+    Permutation {
+        from: [usize; 3],
+        sign: [f64; 3],
+    },
     General([f64; 9]),
 }
 
@@ -246,14 +253,14 @@ impl CollisionChecker {
     }
 }
 
-
 /// Obstacle boxes grouped greedily: a box joins the first cluster whose union box is
 /// within [`CLUSTER_GAP`] of it; unbounded boxes (a half-space) stay alone.
 fn clusters(boxes: impl Iterator<Item = ([f64; 3], [f64; 3])>) -> Vec<Cluster> {
     let mut out: Vec<Cluster> = Vec::new();
     for (lo, hi) in boxes {
         let finite = lo.iter().chain(&hi).all(|v| v.is_finite());
-        let near = |c: &Cluster| (0..3).all(|k| lo[k] <= c.hi[k] + CLUSTER_GAP && c.lo[k] <= hi[k] + CLUSTER_GAP);
+        let near =
+            |c: &Cluster| (0..3).all(|k| lo[k] <= c.hi[k] + CLUSTER_GAP && c.lo[k] <= hi[k] + CLUSTER_GAP);
         match out.iter_mut().find(|c| finite && c.lo.iter().chain(&c.hi).all(|v| v.is_finite()) && near(c)) {
             Some(c) => {
                 for k in 0..3 {
@@ -580,6 +587,7 @@ fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L;
 /// (fdlibm's kernels on |r| ≤ π/4 after a two-constant Cody–Waite reduction), branch-free
 /// so that it vectorises. Not libm's bits.
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // fdlibm's coefficients as published
 pub(crate) fn sin_cos_lanes(x: &L) -> (L, L) {
     const SHIFTER: f64 = 6755399441055744.0; // 1.5 · 2^52
     const PIO2_1: f64 = 1.570_796_326_734_125_6; // first 33 bits of π/2
@@ -640,8 +648,14 @@ mod tests {
                 worst = worst.max((s[m] - x[m].sin()).abs()).max((c[m] - x[m].cos()).abs());
             }
         }
-        for x in [0.0, -0.0, 1e-300, std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2, std::f64::consts::PI]
-        {
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            std::f64::consts::FRAC_PI_4,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+        ] {
             let (s, c) = sin_cos_lanes(&[x; LANES]);
             worst = worst.max((s[0] - x.sin()).abs()).max((c[0] - x.cos()).abs());
         }
@@ -691,7 +705,11 @@ mod tests {
                     assert_eq!(ours.map(f64::to_bits), theirs.map(f64::to_bits), "{name} {q:?}");
                     hits += usize::from(theirs.is_some());
                     for b in 0..filter.n_bodies() {
-                        let gaps = exact.pairs().iter().filter(|p| p.0 == b).map(|&(b, o)| exact.aabb_gap_at_update(b, o));
+                        let gaps = exact
+                            .pairs()
+                            .iter()
+                            .filter(|p| p.0 == b)
+                            .map(|&(b, o)| exact.aabb_gap_at_update(b, o));
                         let min_gap = gaps.fold(f64::INFINITY, f64::min);
                         if mark & (1 << b) == 0 {
                             certified += 1;

@@ -390,7 +390,13 @@ impl CollisionChecker {
     /// m), so above the minimum, which `min` keeps. (Overlapping boxes bound nothing: a
     /// penetration can be deeper than the minimum.) For a running minimum over many configurations (dense validation). Runs
     /// forward kinematics into `data`; the placements suit [`Self::collision_free_at_update`].
-    pub fn min_signed_distance_folded(&mut self, model: &Model, data: &mut Data, q: &JointVector, bound: f64) -> f64 {
+    pub fn min_signed_distance_folded(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &JointVector,
+        bound: f64,
+    ) -> f64 {
         self.update_bounds(model, data, q);
         let mut min = bound;
         for i in 0..self.pairs.len() {

@@ -7,9 +7,9 @@ use super::{Rollouts, ViaPointSpace, VpstoSettings};
 use crate::collision::{ClearanceMemo, CollisionChecker, LANES, LaneFilter};
 use crate::dynamics::grapple_energy;
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NA, NQ};
-use std::f64::consts::FRAC_PI_2;
 use crate::planners::swing::SwingReplay;
 use crate::trajectory::{HangingOffset, Spline, crane_trajectory};
+use std::f64::consts::FRAC_PI_2;
 
 /// Swing-aware part of a candidate's cost: its trajectory (minimal duration, sampled at
 /// `settings.dt`) replayed with the grapple swinging; the clearance penalties of
@@ -109,6 +109,7 @@ impl CostScratch {
 /// ([`CollisionChecker::clearance_below_bodies`], on the exact configuration). The same
 /// costs, bit for bit: the exact query skips the certified bodies' pairs too, the penalties
 /// are summed in the same order, and a zero limit term (skipped) adds nothing.
+#[allow(clippy::needless_range_loop)] // lane loops
 pub(super) fn crane_costs_filtered(
     model: &Model,
     settings: &VpstoSettings,
@@ -155,7 +156,11 @@ pub(super) fn crane_costs_filtered(
                         q[4][m] = Limits::q5_hanging(q[1][m], q[2][m]) + o[0];
                         q[5][m] = FRAC_PI_2 + o[1];
                     }
-                    let marks = if filter.enabled() { filter.block(&q, settings.clearance, &mut world) } else { [all; LANES] };
+                    let marks = if filter.enabled() {
+                        filter.block(&q, settings.clearance, &mut world)
+                    } else {
+                        [all; LANES]
+                    };
                     for m in 0..LANES.min(k_pts - k0) {
                         for &i in &ACTUATED {
                             // The division only for a violation (the same quotient).
@@ -171,8 +176,8 @@ pub(super) fn crane_costs_filtered(
                             if let Some(d) =
                                 checker.clearance_below_bodies(model, data, &qe, settings.clearance, marks[m])
                             {
-                                penalty +=
-                                    settings.collision_penalty + settings.depth_penalty * (settings.clearance - d);
+                                penalty += settings.collision_penalty
+                                    + settings.depth_penalty * (settings.clearance - d);
                             }
                         }
                     }

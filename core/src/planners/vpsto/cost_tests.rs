@@ -44,6 +44,7 @@ fn exact_cost(
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn memo_cost_is_the_exact_cost_bit_for_bit() {
     let model = Model::default_crane();
     let hanging = HangingOffset::new(&model);
