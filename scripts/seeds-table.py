@@ -67,6 +67,8 @@ def main() -> int:
                 f"{statistics.mean(rates):.1f} ± {statistics.stdev(rates):.1f} %" if len(rates) >= 2 else "—"
             )
             shipped = load(root / f"{tag}-shipped-{s}")
+            if all(r is None for r in runs + [shipped]):
+                continue  # no report of this set (e.g. the tuning set not generated)
             where = next((r["test"] for r in runs + [shipped] if r is not None), "?")
             label = "tuning" if s == "tune" else "test"
             print(
