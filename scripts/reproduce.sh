@@ -179,6 +179,7 @@ fi
 # each evaluated on the tuning and the test set; `seeds.md` has the rates with their
 # Wilson 95 % intervals and mean ± sd over the seeds beside the shipped net's.
 if want seeds; then
+    mkdir -p "$out/seeds"
     cells=("vp:$vp_train:$vp_tune:$vp_test:via-point:${vp_arch[0]}:${vp_arch[1]}:${vp_epochs[*]:-}")
     [ "$scenario" = trees ] || cells+=("oc:$oc_train:$oc_tune:$oc_test:control:3:128:${oc_epochs[*]:-}")
     for cell in "${cells[@]}"; do
