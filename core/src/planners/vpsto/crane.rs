@@ -185,8 +185,7 @@ pub fn plan_with(
     for attempt in 0..=settings.restarts {
         attempts += 1;
         let seed = settings.seed.wrapping_add(1_000_003 * attempt as u64);
-        let a =
-            search_and_refine(model, checker, &space, &x0, start, goal, settings, &hanging, seed, control);
+        let a = search_and_refine(model, checker, &space, &x0, goal, settings, &hanging, seed, control);
         iterations += a.iterations;
         let trajectory = crane_trajectory(&space.spline(&a.x), a.duration, settings.dt, &hanging);
         let (validation, swing) = check_plan(model, checker, &trajectory, goal, settings.swing_aware);
@@ -243,7 +242,6 @@ fn search_and_refine(
     checker: &CollisionChecker,
     space: &ViaPointSpace,
     x0: &[f64],
-    start: &ActuatedVector,
     goal: &ActuatedVector,
     settings: &VpstoSettings,
     hanging: &HangingOffset,
@@ -282,15 +280,7 @@ fn search_and_refine(
         phases.extend(extra);
         phases.sort_by(f64::total_cmp);
         phases.dedup();
-        let refined = ViaPointSpace::with_phases(
-            start.as_slice(),
-            goal.as_slice(),
-            &space.v_max,
-            &space.a_max,
-            settings.n_knots,
-            &phases,
-            settings.eval_points,
-        );
+        let refined = space.at_phases(&phases, settings.eval_points);
         let (x, f, it, _) = search(
             model,
             checker,

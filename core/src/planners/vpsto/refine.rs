@@ -161,15 +161,7 @@ pub fn refine_from(
             0 => space.clone(),
             k => {
                 let phases = crate::trajectory::uniform_phases(k);
-                ViaPointSpace::with_phases(
-                    start.as_slice(),
-                    goal.as_slice(),
-                    &space.v_max,
-                    &space.a_max,
-                    settings.n_knots,
-                    &phases,
-                    settings.eval_points,
-                )
+                space.at_phases(&phases, settings.eval_points)
             }
         };
         let progress = |it: usize| control.report(it as f64 / budget);
@@ -200,15 +192,7 @@ pub fn refine_from(
         phases.extend(colliding_phases(model, checker, &space.spline(from), &hanging, 1000));
         phases.sort_by(f64::total_cmp);
         phases.dedup();
-        let refined = ViaPointSpace::with_phases(
-            start.as_slice(),
-            goal.as_slice(),
-            &space.v_max,
-            &space.a_max,
-            settings.n_knots,
-            &phases,
-            settings.eval_points,
-        );
+        let refined = space.at_phases(&phases, settings.eval_points);
         // The last candidate that passed (not checked twice).
         let passed: std::cell::RefCell<Option<Checked>> = std::cell::RefCell::new(None);
         let accept = |x: &[f64]| {

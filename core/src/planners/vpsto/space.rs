@@ -35,6 +35,12 @@ impl ViaPointSpace {
         Self::with_phases(start, goal, v_max, a_max, n_knots, &crate::trajectory::uniform_phases(k), k)
     }
 
+    /// The same space (boundary values, limits, knots) evaluated at other `phases`, with
+    /// the prior of `k_prior` uniform phases: what the refinement rounds search over.
+    pub fn at_phases(&self, phases: &[f64], k_prior: usize) -> Self {
+        Self::with_phases(&self.start, &self.goal, &self.v_max, &self.a_max, self.n_knots, phases, k_prior)
+    }
+
     /// As [`Self::new`] but evaluated at arbitrary sorted `phases`, with the prior (whitening) of
     /// `k_prior` uniform phases — the same whitened coordinates as `new(…, k_prior)`.
     pub fn with_phases(
