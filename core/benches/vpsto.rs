@@ -94,7 +94,12 @@ fn crane() {
     use craneplan::scene::Scenario;
     let n: usize = std::env::var("VPSTO_GOALS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
     let model = Model::default_crane();
+    // VPSTO_SCENARIOS=trees (comma-separated) plans only those scenarios (profiling).
+    let only = std::env::var("VPSTO_SCENARIOS").ok();
     for name in ["none", "wall", "trees"] {
+        if only.as_deref().is_some_and(|o| !o.split(',').any(|s| s == name)) {
+            continue;
+        }
         let scenario = Scenario::builtin(name).expect("builtin scenario");
         let scene = scenario.scene();
         let checker = CollisionChecker::new(&model, &scene);

@@ -358,6 +358,47 @@ fn axis_point_towards(pos: &Isometry3<f64>, c: &Cylinder, other: &Isometry3<f64>
     if (a - o).norm_squared() <= (b - o).norm_squared() { a.coords } else { b.coords }
 }
 
+/// Distance between two segments (parry's closed form, as [`cylinder_axis_contact`] uses)
+/// and the vector between their closest points (from segment 2 to segment 1): a capsule of
+/// radius `r` around a cylinder's axis contains the cylinder, so this distance less both
+/// radii bounds the two cylinders' distance from below.
+#[inline]
+pub(crate) fn segment_gap(
+    a1: &Point3<f64>,
+    b1: &Point3<f64>,
+    a2: &Point3<f64>,
+    b2: &Point3<f64>,
+) -> (f64, Vector3<f64>) {
+    let (l1, l2) = closest_points_segment_segment_with_locations_nD((a1, b1), (a2, b2));
+    let (t1, t2) = (location(&l1), location(&l2));
+    let (q1, q2) = (a1 + (b1 - a1) * t1, a2 + (b2 - a2) * t2);
+    let d = q1 - q2;
+    (d.norm(), d)
+}
+
+/// `(min, max)` of `n · x` over a cylinder with axis `a`–`b` and radius `r` (`n` a unit
+/// vector): the ends' projections widened by the rim's `r · sin∠(n, axis)`.
+#[inline]
+pub(crate) fn cylinder_slab(a: &Point3<f64>, b: &Point3<f64>, r: f64, n: &Vector3<f64>) -> (f64, f64) {
+    let (pa, pb) = (n.dot(&a.coords), n.dot(&b.coords));
+    let axis = b - a;
+    let len2 = axis.norm_squared();
+    let cos2 = if len2 > 0.0 { (n.dot(&axis).powi(2) / len2).min(1.0) } else { 0.0 };
+    let rim = r * (1.0 - cos2).sqrt();
+    (pa.min(pb) - rim, pa.max(pb) + rim)
+}
+
+/// A cylinder's world axis end points and radius (`None` for another shape).
+pub(crate) fn cylinder_axis(pos: &Isometry3<f64>, s: &Convex) -> Option<(Point3<f64>, Point3<f64>, f64)> {
+    match s {
+        Convex::Cylinder(c) => {
+            let (a, b) = axis_world(pos, c);
+            Some((a, b, c.radius))
+        }
+        _ => None,
+    }
+}
+
 /// World end points of a cylinder's axis.
 fn axis_world(pos: &Isometry3<f64>, c: &Cylinder) -> (Point3<f64>, Point3<f64>) {
     (pos * Point3::new(0.0, -c.half_height, 0.0), pos * Point3::new(0.0, c.half_height, 0.0))

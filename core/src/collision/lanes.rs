@@ -241,7 +241,8 @@ impl CollisionChecker {
         let mut min: Option<f64> = None;
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
-            if !marked(b) || self.aabb_gap_at_update(b, o) >= threshold {
+            if !marked(b) || self.aabb_gap_at_update(b, o) >= threshold || self.capsules_far(b, o, threshold)
+            {
                 continue;
             }
             let d = self.pair_at_update(b, o).distance;
@@ -250,6 +251,43 @@ impl CollisionChecker {
             }
         }
         min
+    }
+}
+
+impl CollisionChecker {
+    /// Are crane body `b` and obstacle `o` two cylinders whose axis segments are farther
+    /// apart than both radii plus `threshold + MARGIN`? Then the pair's distance is at
+    /// least `threshold + MARGIN` (each cylinder lies in the capsule of its axis), and the
+    /// exact query's answer for it — accurate far below [`MARGIN`] — is at least
+    /// `threshold`: [`Self::clearance_below_bodies`] skips it with the same result.
+    #[inline]
+    fn capsules_far(&self, b: usize, o: usize, threshold: f64) -> bool {
+        let (s, g) = (&self.states[b], &self.obstacle_geom[o]);
+        let (super::convex::Convex::Cylinder(c), Some((a2, b2, r2))) = (&s.shape, &g.axis) else {
+            return false;
+        };
+        let (a1, b1) = (nalgebra::Point3::from(s.seg_from), nalgebra::Point3::from(s.seg_to));
+        let reach = threshold + MARGIN;
+        let (gap, dir) = super::convex::segment_gap(&a1, &b1, a2, b2);
+        if gap - c.radius - r2 >= reach {
+            return true;
+        }
+        // The capsules come closer than the cylinders where a closest point lies on a cap:
+        // try the separating planes normal to the capsules' closest-point direction and to
+        // the obstacle's axis.
+        if gap <= c.radius.max(*r2) {
+            return false;
+        }
+        let axis2 = b2 - a2;
+        let towards = (a1.coords + b1.coords) * 0.5 - (a2.coords + b2.coords) * 0.5;
+        let n2 = if axis2.dot(&towards) >= 0.0 { axis2 } else { -axis2 };
+        [dir, n2].iter().any(|n| {
+            n.try_normalize(1e-12).is_some_and(|n| {
+                super::convex::cylinder_slab(&a1, &b1, c.radius, &n).0
+                    - super::convex::cylinder_slab(a2, b2, *r2, &n).1
+                    >= reach
+            })
+        })
     }
 }
 
@@ -725,6 +763,37 @@ mod tests {
                 assert_eq!(marked, near, "{name}: only bodies with a near pair are marked");
             }
         }
+    }
+
+    /// Cylinder pairs that the capsule and slab bounds certify far are far by the exact
+    /// query, and the bounds certify many of the cylinder pairs whose bounding boxes are near.
+    #[test]
+    fn capsule_bounds_are_lower_bounds() {
+        let model = Model::default_crane();
+        let scenario = Scenario::builtin("trees").unwrap();
+        let mut checker = CollisionChecker::new(&model, &scenario.scene());
+        let mut data = Data::new(&model);
+        let (mut tried, mut certified) = (0, 0);
+        for q in paths(&model, &scenario, 300, 40) {
+            checker.update(&model, &mut data, &q);
+            for threshold in [0.01, 0.3] {
+                for &(b, o) in checker.pairs().to_vec().iter() {
+                    let cylinders =
+                        matches!(checker.states[b].shape, super::super::convex::Convex::Cylinder(_))
+                            && checker.obstacle_geom[o].axis.is_some();
+                    if !cylinders || checker.aabb_gap_at_update(b, o) >= threshold {
+                        continue;
+                    }
+                    tried += 1;
+                    if checker.capsules_far(b, o, threshold) {
+                        certified += 1;
+                        let d = checker.pair_at_update(b, o).distance;
+                        assert!(d >= threshold + 0.5 * MARGIN, "{q:?}: {d} < {threshold}");
+                    }
+                }
+            }
+        }
+        assert!(tried > 1000 && certified * 3 > tried, "certified {certified} of {tried}");
     }
 
     /// The filter's bounding boxes are within 1e-12 m of the exact ones.

@@ -107,6 +107,8 @@ struct ObstacleGeom {
     shape: Convex,
     aabb_min: Vector3<f64>,
     aabb_max: Vector3<f64>,
+    /// A cylinder's world axis end points and radius (for a capsule bound).
+    axis: Option<(nalgebra::Point3<f64>, nalgebra::Point3<f64>, f64)>,
 }
 
 /// Signed distance of one (crane body, obstacle) pair, world frame, metres.
@@ -174,7 +176,9 @@ impl CollisionChecker {
             .iter()
             .map(|o| {
                 let (aabb_min, aabb_max) = o.aabb();
-                ObstacleGeom { iso: o.pose, shape: Convex::from_shape(&o.shape), aabb_min, aabb_max }
+                let shape = Convex::from_shape(&o.shape);
+                let axis = convex::cylinder_axis(&o.pose, &shape);
+                ObstacleGeom { iso: o.pose, shape, aabb_min, aabb_max, axis }
             })
             .collect();
         let pairs = (0..bodies.len())
