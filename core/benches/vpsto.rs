@@ -52,6 +52,24 @@ fn cpu_time() -> f64 {
     START.get_or_init(Instant::now).elapsed().as_secs_f64()
 }
 
+/// CPU time of this process, s: the scheduler's run time of each of its threads in /proc
+/// (nanoseconds; the rayon workers included), else [`cpu_time`]. Less sensitive than the
+/// wall time to other jobs on a shared machine.
+fn process_cpu_time() -> f64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return cpu_time();
+    };
+    let mut ns = 0.0;
+    for task in dir.flatten() {
+        if let Ok(s) = std::fs::read_to_string(task.path().join("schedstat"))
+            && let Some(v) = s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok())
+        {
+            ns += v;
+        }
+    }
+    ns * 1e-9
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     println!("reference mirror: 5-DoF point robot, box obstacle, λ = 50, K = 100, 1000 generations");
@@ -106,6 +124,7 @@ fn crane() {
         let mut goals = GoalSampler::new(&model, &scene, 42);
         let start = scenario.start_qa_or_default(&model);
         let mut times = Vec::new();
+        let mut cpus = Vec::new();
         let mut free = 0;
         let mut durs = Vec::new();
         for i in 0..n {
@@ -117,7 +136,14 @@ fn crane() {
             if let Some(v) = std::env::var("VPSTO_ITERS").ok().and_then(|v| v.parse().ok()) {
                 s.max_iterations = v;
             }
+            // VPSTO_SERIAL=1: one thread (the CPU time then measures the work alone, for A/B
+            // comparisons on a loaded machine).
+            if std::env::var("VPSTO_SERIAL").is_ok_and(|v| v == "1") {
+                s.parallel = false;
+            }
+            let c0 = process_cpu_time();
             let r = plan(&model, &checker, &start, &goal, &s);
+            cpus.push(process_cpu_time() - c0);
             times.push(r.compute_time_s);
             durs.push(r.duration);
             if r.validation.collision_free {
@@ -135,11 +161,15 @@ fn crane() {
         }
         times.sort_by(f64::total_cmp);
         durs.sort_by(f64::total_cmp);
+        cpus.sort_by(f64::total_cmp);
         println!(
-            "crane {name}: {n} goals, median compute {:.3} s (max {:.3}), median T {:.2} s, collision-free {free}/{n}",
+            "crane {name}: {n} goals, median compute {:.3} s (max {:.3}), median T {:.2} s, collision-free {free}/{n}, \
+             median CPU (all threads) {:.3} s, total CPU {:.2} s",
             times[n / 2],
             times[n - 1],
-            durs[n / 2]
+            durs[n / 2],
+            cpus[n / 2],
+            cpus.iter().sum::<f64>()
         );
     }
 }

@@ -3,7 +3,7 @@
 //! buffers have grown).
 
 use crate::scene::ObstacleShape;
-use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD;
 use parry3d_f64::query::details::{
@@ -386,6 +386,43 @@ pub(crate) fn cylinder_slab(a: &Point3<f64>, b: &Point3<f64>, r: f64, n: &Vector
     let cos2 = if len2 > 0.0 { (n.dot(&axis).powi(2) / len2).min(1.0) } else { 0.0 };
     let rim = r * (1.0 - cos2).sqrt();
     (pa.min(pb) - rim, pa.max(pb) + rim)
+}
+
+/// `(min, max)` of `n · x` over a box with centre `c`, axes the columns of `rot` and half
+/// extents `half` (`n` a unit vector).
+#[inline]
+pub(crate) fn box_slab(
+    c: &Vector3<f64>,
+    rot: &Matrix3<f64>,
+    half: &Vector3<f64>,
+    n: &Vector3<f64>,
+) -> (f64, f64) {
+    let m = n.dot(c);
+    let e = (0..3).map(|i| half[i] * rot.column(i).dot(n).abs()).sum::<f64>();
+    (m - e, m + e)
+}
+
+/// The point of segment `a`–`b` closest to `p`.
+#[inline]
+pub(crate) fn closest_on_segment(a: &Point3<f64>, b: &Point3<f64>, p: &Vector3<f64>) -> Vector3<f64> {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a.coords).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    a.coords + ab * t
+}
+
+/// The point of a box (centre `c`, axes the columns of `rot`, half extents `half`) closest
+/// to `p`.
+#[inline]
+pub(crate) fn point_into_box(
+    p: &Vector3<f64>,
+    c: &Vector3<f64>,
+    rot: &Matrix3<f64>,
+    half: &Vector3<f64>,
+) -> Vector3<f64> {
+    let local = rot.transpose() * (p - c);
+    let clamped = Vector3::from_fn(|i, _| local[i].clamp(-half[i], half[i]));
+    c + rot * clamped
 }
 
 /// A cylinder's world axis end points and radius (`None` for another shape).

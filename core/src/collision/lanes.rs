@@ -241,8 +241,7 @@ impl CollisionChecker {
         let mut min: Option<f64> = None;
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
-            if !marked(b) || self.aabb_gap_at_update(b, o) >= threshold || self.capsules_far(b, o, threshold)
-            {
+            if !marked(b) || self.aabb_gap_at_update(b, o) >= threshold || self.pair_far(b, o, threshold) {
                 continue;
             }
             let d = self.pair_at_update(b, o).distance;
@@ -255,40 +254,78 @@ impl CollisionChecker {
 }
 
 impl CollisionChecker {
-    /// Are crane body `b` and obstacle `o` two cylinders whose axis segments are farther
-    /// apart than both radii plus `threshold + MARGIN`? Then the pair's distance is at
-    /// least `threshold + MARGIN` (each cylinder lies in the capsule of its axis), and the
-    /// exact query's answer for it — accurate far below [`MARGIN`] — is at least
+    /// Is the pair of crane body `b` and obstacle `o` certified farther apart than
+    /// `threshold + MARGIN` by a cheap lower bound? Two cylinders: their axes' distance less
+    /// both radii (each cylinder lies in the capsule of its axis), else a separating plane;
+    /// a cylinder and a box: a separating plane. A plane normal to `n` separates by
+    /// `min_X n·x − max_Y n·y` (support values, exact for these shapes up to rounding),
+    /// with `n` from the closest points of the axis and the box (or the other axis). Then
+    /// the exact query's answer for the pair — accurate far below [`MARGIN`] — is at least
     /// `threshold`: [`Self::clearance_below_bodies`] skips it with the same result.
     #[inline]
-    fn capsules_far(&self, b: usize, o: usize, threshold: f64) -> bool {
+    fn pair_far(&self, b: usize, o: usize, threshold: f64) -> bool {
+        use super::convex::{Convex, box_slab, closest_on_segment, cylinder_slab, point_into_box};
+        use nalgebra::{Point3, Vector3};
         let (s, g) = (&self.states[b], &self.obstacle_geom[o]);
-        let (super::convex::Convex::Cylinder(c), Some((a2, b2, r2))) = (&s.shape, &g.axis) else {
-            return false;
-        };
-        let (a1, b1) = (nalgebra::Point3::from(s.seg_from), nalgebra::Point3::from(s.seg_to));
         let reach = threshold + MARGIN;
-        let (gap, dir) = super::convex::segment_gap(&a1, &b1, a2, b2);
-        if gap - c.radius - r2 >= reach {
-            return true;
+        let separates = |n: Vector3<f64>,
+                         crane: &dyn Fn(&Vector3<f64>) -> (f64, f64),
+                         obstacle: &dyn Fn(&Vector3<f64>) -> (f64, f64)| {
+            separated(n, reach, crane, obstacle)
+        };
+        let (a1, b1) = (Point3::from(s.seg_from), Point3::from(s.seg_to));
+        match (&s.shape, &g.shape, &g.axis) {
+            (Convex::Cylinder(c), Convex::Cylinder(_), Some((a2, b2, r2))) => {
+                let (gap, dir) = super::convex::segment_gap(&a1, &b1, a2, b2);
+                if gap - c.radius - r2 >= reach {
+                    return true;
+                }
+                // The capsules come closer than the cylinders where a closest point lies on
+                // a cap: try the planes normal to the axes' closest-point direction and to
+                // the obstacle's axis.
+                if gap <= c.radius.max(*r2) {
+                    return false;
+                }
+                let axis2 = b2 - a2;
+                let towards = (a1.coords + b1.coords) * 0.5 - (a2.coords + b2.coords) * 0.5;
+                let n2 = if axis2.dot(&towards) >= 0.0 { axis2 } else { -axis2 };
+                let crane = |n: &Vector3<f64>| cylinder_slab(&a1, &b1, c.radius, n);
+                let obstacle = |n: &Vector3<f64>| cylinder_slab(a2, b2, *r2, n);
+                separates(dir, &crane, &obstacle) || separates(n2, &crane, &obstacle)
+            }
+            (Convex::Cylinder(c), Convex::Cuboid(bx), _) => {
+                let (centre, rot, half) = (g.iso.translation.vector, &g.rot, &bx.half_extents);
+                let p = closest_on_segment(&a1, &b1, &centre);
+                let q = point_into_box(&p, &centre, rot, half);
+                let p = closest_on_segment(&a1, &b1, &q);
+                let crane = |n: &Vector3<f64>| cylinder_slab(&a1, &b1, c.radius, n);
+                let obstacle = |n: &Vector3<f64>| box_slab(&centre, rot, half, n);
+                separates(p - q, &crane, &obstacle)
+            }
+            (Convex::Cuboid(bx), Convex::Cylinder(_), Some((a2, b2, r2))) => {
+                let (centre, rot, half) = (s.iso.translation.vector, &s.frame_rot, &bx.half_extents);
+                let p = closest_on_segment(a2, b2, &centre);
+                let q = point_into_box(&p, &centre, rot, half);
+                let p = closest_on_segment(a2, b2, &q);
+                let crane = |n: &Vector3<f64>| box_slab(&centre, rot, half, n);
+                let obstacle = |n: &Vector3<f64>| cylinder_slab(a2, b2, *r2, n);
+                separates(q - p, &crane, &obstacle)
+            }
+            _ => false,
         }
-        // The capsules come closer than the cylinders where a closest point lies on a cap:
-        // try the separating planes normal to the capsules' closest-point direction and to
-        // the obstacle's axis.
-        if gap <= c.radius.max(*r2) {
-            return false;
-        }
-        let axis2 = b2 - a2;
-        let towards = (a1.coords + b1.coords) * 0.5 - (a2.coords + b2.coords) * 0.5;
-        let n2 = if axis2.dot(&towards) >= 0.0 { axis2 } else { -axis2 };
-        [dir, n2].iter().any(|n| {
-            n.try_normalize(1e-12).is_some_and(|n| {
-                super::convex::cylinder_slab(&a1, &b1, c.radius, &n).0
-                    - super::convex::cylinder_slab(a2, b2, *r2, &n).1
-                    >= reach
-            })
-        })
     }
+}
+
+/// Does the plane normal to `n` (from the obstacle towards the crane body) separate the
+/// crane body's slab `crane(n)` from the obstacle's `obstacle(n)` by at least `reach`?
+#[inline(always)]
+fn separated(
+    n: nalgebra::Vector3<f64>,
+    reach: f64,
+    crane: &dyn Fn(&nalgebra::Vector3<f64>) -> (f64, f64),
+    obstacle: &dyn Fn(&nalgebra::Vector3<f64>) -> (f64, f64),
+) -> bool {
+    n.try_normalize(1e-12).is_some_and(|n| crane(&n).0 - obstacle(&n).1 >= reach)
 }
 
 /// Obstacle boxes grouped greedily: a box joins the first cluster whose union box is
@@ -765,35 +802,35 @@ mod tests {
         }
     }
 
-    /// Cylinder pairs that the capsule and slab bounds certify far are far by the exact
-    /// query, and the bounds certify many of the cylinder pairs whose bounding boxes are near.
+    /// Pairs that the capsule and separating-plane bounds certify far are far by the exact
+    /// query, and the bounds certify many of the pairs (a cylinder and a cylinder or box)
+    /// whose bounding boxes are near.
     #[test]
-    fn capsule_bounds_are_lower_bounds() {
+    fn pair_bounds_are_lower_bounds() {
         let model = Model::default_crane();
-        let scenario = Scenario::builtin("trees").unwrap();
-        let mut checker = CollisionChecker::new(&model, &scenario.scene());
-        let mut data = Data::new(&model);
-        let (mut tried, mut certified) = (0, 0);
-        for q in paths(&model, &scenario, 300, 40) {
-            checker.update(&model, &mut data, &q);
-            for threshold in [0.01, 0.3] {
-                for &(b, o) in checker.pairs().to_vec().iter() {
-                    let cylinders =
-                        matches!(checker.states[b].shape, super::super::convex::Convex::Cylinder(_))
-                            && checker.obstacle_geom[o].axis.is_some();
-                    if !cylinders || checker.aabb_gap_at_update(b, o) >= threshold {
-                        continue;
-                    }
-                    tried += 1;
-                    if checker.capsules_far(b, o, threshold) {
-                        certified += 1;
-                        let d = checker.pair_at_update(b, o).distance;
-                        assert!(d >= threshold + 0.5 * MARGIN, "{q:?}: {d} < {threshold}");
+        for name in ["wall", "trees"] {
+            let scenario = Scenario::builtin(name).unwrap();
+            let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let mut data = Data::new(&model);
+            let (mut tried, mut certified) = (0, 0);
+            for q in paths(&model, &scenario, 300, 40) {
+                checker.update(&model, &mut data, &q);
+                for threshold in [0.01, 0.3] {
+                    for &(b, o) in checker.pairs().to_vec().iter() {
+                        if checker.aabb_gap_at_update(b, o) >= threshold {
+                            continue;
+                        }
+                        tried += 1;
+                        if checker.pair_far(b, o, threshold) {
+                            certified += 1;
+                            let d = checker.pair_at_update(b, o).distance;
+                            assert!(d >= threshold + 0.5 * MARGIN, "{name} {q:?}: {d} < {threshold}");
+                        }
                     }
                 }
             }
+            assert!(tried > 1000 && certified * 5 > tried, "{name}: certified {certified} of {tried}");
         }
-        assert!(tried > 1000 && certified * 3 > tried, "certified {certified} of {tried}");
     }
 
     /// The filter's bounding boxes are within 1e-12 m of the exact ones.

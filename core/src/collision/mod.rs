@@ -107,8 +107,10 @@ struct ObstacleGeom {
     shape: Convex,
     aabb_min: Vector3<f64>,
     aabb_max: Vector3<f64>,
-    /// A cylinder's world axis end points and radius (for a capsule bound).
+    /// A cylinder's world axis end points and radius, and the rotation as a matrix (for
+    /// the lower bounds of `lanes`).
     axis: Option<(nalgebra::Point3<f64>, nalgebra::Point3<f64>, f64)>,
+    rot: Matrix3<f64>,
 }
 
 /// Signed distance of one (crane body, obstacle) pair, world frame, metres.
@@ -178,7 +180,8 @@ impl CollisionChecker {
                 let (aabb_min, aabb_max) = o.aabb();
                 let shape = Convex::from_shape(&o.shape);
                 let axis = convex::cylinder_axis(&o.pose, &shape);
-                ObstacleGeom { iso: o.pose, shape, aabb_min, aabb_max, axis }
+                let rot = o.pose.rotation.to_rotation_matrix().into_inner();
+                ObstacleGeom { iso: o.pose, shape, aabb_min, aabb_max, axis, rot }
             })
             .collect();
         let pairs = (0..bodies.len())
