@@ -107,6 +107,10 @@ struct ObstacleGeom {
     shape: Convex,
     aabb_min: Vector3<f64>,
     aabb_max: Vector3<f64>,
+    /// A cylinder's world axis end points and radius, and the rotation as a matrix (for
+    /// the lower bounds of `lanes`).
+    axis: Option<(nalgebra::Point3<f64>, nalgebra::Point3<f64>, f64)>,
+    rot: Matrix3<f64>,
 }
 
 /// Signed distance of one (crane body, obstacle) pair, world frame, metres.
@@ -174,7 +178,10 @@ impl CollisionChecker {
             .iter()
             .map(|o| {
                 let (aabb_min, aabb_max) = o.aabb();
-                ObstacleGeom { iso: o.pose, shape: Convex::from_shape(&o.shape), aabb_min, aabb_max }
+                let shape = Convex::from_shape(&o.shape);
+                let axis = convex::cylinder_axis(&o.pose, &shape);
+                let rot = o.pose.rotation.to_rotation_matrix().into_inner();
+                ObstacleGeom { iso: o.pose, shape, aabb_min, aabb_max, axis, rot }
             })
             .collect();
         let pairs = (0..bodies.len())
