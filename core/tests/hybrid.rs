@@ -292,3 +292,54 @@ fn oc_hybrid_plans_obey_the_model_and_end_at_the_goal() {
         }
     }
 }
+
+/// The swing-aware replay of a trajectory that obeys the planner's model (an oc-hybrid plan:
+/// the control net's rollout with a solved tail or the warm MPC; the control net's bare
+/// rollout; the cold MPC's plan) reproduces the trajectory's own q5, q6 and their rates, so
+/// the oc-hybrid validates those with the dense check of the trajectory itself and the
+/// simulated settling alone: `collision_free_dense(traj) && settling_collision_free(traj)`
+/// is `SwingReplay::collision_free(traj)`.
+#[test]
+fn the_replay_of_a_model_trajectory_is_the_trajectory() {
+    use craneplan::learning::features::Policy;
+    use craneplan::learning::policy::ControlPolicy;
+    use craneplan::planners::swing::{PassiveModel, SwingReplay};
+    use craneplan::planners::validation::collision_free_dense;
+    use craneplan::planning::network_for;
+    let m = Model::default_crane();
+    let none = RunControl::default();
+    for kind in [ScenarioKind::None, ScenarioKind::Wall] {
+        for p in problems(&m, kind, 3) {
+            let settings = PlannerSettings::seeded(3);
+            let scene = p.scenario.scene();
+            let x0 = state_at_rest(&hanging_configuration(&m, &p.start_qa));
+            let hybrid = plan(&m, Planner::OcHybrid, &p, &settings, NetworkChoice::Shipped, &none).unwrap();
+            let (net, _) =
+                network_for(Policy::Control, &p.scenario.obstacles, NetworkChoice::Shipped).unwrap();
+            let obstacles = p.scenario.obstacle_parameters();
+            let rollout = ControlPolicy::new(net, obstacles.len())
+                .unwrap()
+                .rollout(&m, &x0, &p.goal_qa, &obstacles, settings.horizon())
+                .unwrap()
+                .trajectory;
+            let cold = plan_mpc_with(&m, &scene, &x0, &p.goal_qa, &settings.mpc, &none).trajectory;
+            for (what, t) in [("oc-hybrid", &hybrid.trajectory), ("rollout", &rollout), ("cold MPC", &cold)] {
+                let mut replay = SwingReplay::new(&m);
+                assert_eq!(replay.passive_model(&m, t), PassiveModel::Discrete);
+                let swung = replay.swing(&m, t).unwrap();
+                let err = swung
+                    .q
+                    .iter()
+                    .zip(&t.q)
+                    .chain(swung.qd.iter().zip(&t.qd))
+                    .map(|(a, b)| (a - b).amax())
+                    .fold(0.0, f64::max);
+                assert!(err <= 1e-12, "{kind:?} {what}: the replay is off the trajectory by {err}");
+                let mut c = CollisionChecker::new(&m, &scene);
+                let fast =
+                    collision_free_dense(&m, &mut c, t) && replay.settling_collision_free(&m, &mut c, t);
+                assert_eq!(fast, SwingReplay::new(&m).collision_free(&m, &mut c, t), "{kind:?} {what}");
+            }
+        }
+    }
+}

@@ -98,6 +98,11 @@ impl ViaPointPolicy {
         &self.net
     }
 
+    /// The hanging-offset table its plans are sampled with (built once per policy).
+    pub fn hanging(&self) -> &HangingOffset {
+        &self.hanging
+    }
+
     /// Via-points and minimal duration for `start` → `goal` among `obstacles` (no sampling:
     /// what the workbench re-runs while the user drags).
     pub fn via_points(

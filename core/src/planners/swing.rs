@@ -356,6 +356,28 @@ impl SwingReplay {
         points_collision_free(model, checker, &mut self.data, &settling, tail_points(&settling))
     }
 
+    /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
+    /// reproduces: a trajectory with controls sampled at `Ts` whose passive joints already
+    /// follow the discrete model (4.10) from its first state ([`crate::dynamics::step`]
+    /// with its own controls: a control-net rollout, an MPC plan, a rollout with a solved
+    /// tail). For those, [`Self::swing`] returns `traj` itself (`tests/hybrid.rs`), so
+    /// `collision_free_dense(traj) && settling_collision_free(traj)` is the verdict of
+    /// [`Self::collision_free`] without replaying the motion. `false` for any other
+    /// trajectory (no controls, not at `Ts`, or a fixed [`PassiveModel::Continuous`]),
+    /// where the motion must be replayed.
+    pub fn settling_collision_free(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        traj: &Trajectory,
+    ) -> bool {
+        if check_input(traj).is_err() || self.passive_model(model, traj) != PassiveModel::Discrete {
+            return false;
+        }
+        let Ok((settling, _, _)) = self.settle(model, traj) else { return false };
+        points_collision_free(model, checker, &mut self.data, &settling, tail_points(&settling))
+    }
+
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
     /// their rates integrated as [`Self::replay`] does.
     pub fn swing(&mut self, model: &Model, traj: &Trajectory) -> Result<Trajectory, SwingError> {

@@ -71,16 +71,16 @@ impl Default for HybridSettings {
         HybridSettings {
             sigma: 0.3,
             population: 16,
-            generations: 40,
+            generations: 30,
             stall_generations: 8,
             stall_tolerance: 1e-3,
             eval_points: 40,
             repair_generations: 30,
-            near_scale: 5.0,
+            near_scale: 8.0,
             tail_steps: 20,
             tail_iterations: 10,
             tail_back: 8,
-            tail_tries: 4,
+            tail_tries: 2,
             rollout_to_near: true,
             swing_aware: true,
         }
@@ -148,6 +148,23 @@ fn passes(model: &Model, checker: &CollisionChecker, traj: &Trajectory, swing_aw
     let mut c = checker.clone();
     collision_free_dense(model, &mut c, traj)
         && (!swing_aware || SwingReplay::new(model).collision_free(model, &mut c, traj))
+}
+
+/// [`passes`] for a trajectory that obeys the planner's model: controls at `Ts`, every
+/// state the model's step ([`crate::dynamics::step`]) of the one before with its control
+/// (the control net's rollout, a rollout with a solved tail, an MPC plan). The swing-aware
+/// replay of such a trajectory reproduces it (`tests/hybrid.rs`), so the dense check of
+/// the trajectory itself is the check of the swinging motion: only the settling after it
+/// is simulated ([`SwingReplay::settling_collision_free`]). Where the replay would not
+/// use the discrete model for `traj`, the full [`passes`].
+fn passes_model(model: &Model, checker: &CollisionChecker, traj: &Trajectory, swing_aware: bool) -> bool {
+    let mut replay = SwingReplay::new(model);
+    if replay.passive_model(model, traj) != crate::planners::swing::PassiveModel::Discrete {
+        return passes(model, checker, traj, swing_aware);
+    }
+    let mut c = checker.clone();
+    collision_free_dense(model, &mut c, traj)
+        && (!swing_aware || replay.settling_collision_free(model, &mut c, traj))
 }
 
 /// The goal tolerance `t` scaled by `f` (the energy by `f²`).
@@ -252,7 +269,18 @@ pub(super) fn vpsto_hybrid(
     let checker = CollisionChecker::new(model, &problem.scenario.scene());
     let h = settings.hybrid;
     let s = &settings.vpsto;
-    let r = vpsto::refine_from(model, &checker, start_qa, goal_qa, &via, s, &h.refine_options(), control);
+    let opts = h.refine_options();
+    let r = vpsto::refine_from_with(
+        model,
+        &checker,
+        policy.hanging(),
+        start_qa,
+        goal_qa,
+        &via,
+        s,
+        &opts,
+        control,
+    );
     let refined_stage = match r.stage {
         RefineStage::Guess => HybridStage::Guess,
         RefineStage::Shortened => HybridStage::Shortened,
@@ -381,12 +409,12 @@ pub(super) fn oc_hybrid(
         let goal = crate::planners::ilqr::GoalCheck::new(model, goal_qa);
         s.tolerance.holds(&goal.measure(model, &mut crate::model::Data::new(model), &x))
     };
-    if at_goal && passes(model, &checker, &rollout.trajectory, h.swing_aware) {
+    if at_goal && passes_model(model, &checker, &rollout.trajectory, h.swing_aware) {
         let why = format!("the control net's rollout reached the goal in {guess_steps} steps, validated");
         return Ok(exact_plan(rollout.trajectory, HybridStage::Guess, 0, why));
     }
     if let Some((traj, it)) = short_solve(model, &scene, goal_qa, &rollout.trajectory, s, &h)
-        && passes(model, &checker, &traj, h.swing_aware)
+        && passes_model(model, &checker, &traj, h.swing_aware)
     {
         let steps = traj.u.as_ref().map_or(0, Vec::len);
         let why = format!(
@@ -399,8 +427,11 @@ pub(super) fn oc_hybrid(
     let check = |r: &MpcReport| {
         let mut c = checker.clone();
         let v = validate(model, &mut c, &r.trajectory, goal_qa);
+        // The MPC's plan obeys the model (its plant is the model): the dense validation
+        // above is the swinging motion's; only the settling is simulated.
         let ok = v.collision_free
-            && (!h.swing_aware || SwingReplay::new(model).collision_free(model, &mut c, &r.trajectory));
+            && (!h.swing_aware
+                || SwingReplay::new(model).settling_collision_free(model, &mut c, &r.trajectory));
         (v, ok && r.success)
     };
     let (v, ok) = check(&r);

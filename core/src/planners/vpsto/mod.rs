@@ -37,6 +37,6 @@ mod space;
 
 pub use crane::{VpstoResult, VpstoSettings, plan, plan_with};
 pub use optimize::{OptimizeResult, optimize, per_candidate};
-pub use refine::{RefineOptions, RefineStage, Refinement, refine_from};
+pub use refine::{RefineOptions, RefineStage, Refinement, refine_from, refine_from_with};
 pub use rollout::{Rollouts, SegmentSamples};
 pub use space::ViaPointSpace;

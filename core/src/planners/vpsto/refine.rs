@@ -111,19 +111,37 @@ pub fn refine_from(
     opts: &RefineOptions,
     control: &RunControl,
 ) -> Refinement {
-    let t0 = web_time::Instant::now();
     let hanging = HangingOffset::new(model);
+    refine_from_with(model, checker, &hanging, start, goal, via, settings, opts, control)
+}
+
+/// [`refine_from`] with the hanging-offset table given (`HangingOffset::new(model)` solves
+/// 73 equilibria, about a millisecond: the hybrid passes its via-point policy's table,
+/// the same one).
+#[allow(clippy::too_many_arguments)]
+pub fn refine_from_with(
+    model: &Model,
+    checker: &CollisionChecker,
+    hanging: &HangingOffset,
+    start: &ActuatedVector,
+    goal: &ActuatedVector,
+    via: &[ActuatedVector],
+    settings: &VpstoSettings,
+    opts: &RefineOptions,
+    control: &RunControl,
+) -> Refinement {
+    let t0 = web_time::Instant::now();
     let space = crane_space(model, start, goal, settings);
     let rows: Vec<Vec<f64>> = via.iter().map(|v| v.iter().copied().collect()).collect();
     let x0 = space.whiten(&rows);
     let trajectory_of = |x: &[f64]| {
         let spline = space.spline(x);
         let t = spline.exact_min_duration(&space.v_max, &space.a_max);
-        (crane_trajectory(&spline, t, settings.dt, &hanging), t)
+        (crane_trajectory(&spline, t, settings.dt, hanging), t)
     };
     let cost_of = |sp: &ViaPointSpace, x: &[f64]| {
         let ro = sp.rollout(x);
-        crane_cost(model, settings, &hanging, &ro, 0, &mut checker.clone(), &mut Data::new(model))
+        crane_cost(model, settings, hanging, &ro, 0, &mut checker.clone(), &mut Data::new(model))
     };
     // A validated candidate: whitened x, trajectory, duration, dense and swing verdicts.
     type Checked = (Vec<f64>, Trajectory, f64, bool, Option<bool>);
@@ -171,7 +189,7 @@ pub fn refine_from(
             &short_space,
             &x0,
             s,
-            &hanging,
+            hanging,
             opts.sigma,
             opts.generations,
             settings.seed,
@@ -180,7 +198,7 @@ pub fn refine_from(
             SearchExtras::default(),
         );
         shorten_generations = it;
-        if fb < cost_of(&short_space, &x0) && is_penalty_free(&short_space, &xb, model, checker, &hanging) {
+        if fb < cost_of(&short_space, &x0) && is_penalty_free(&short_space, &xb, model, checker, hanging) {
             shortened = Some(xb);
         }
     }
@@ -189,7 +207,7 @@ pub fn refine_from(
     //    repair from the guess; the guess where the repair of the shortened one fails.
     let repair = |from: &[f64]| -> (Option<Checked>, Vec<f64>, usize, StopReason) {
         let mut phases = space.basis.phases.clone();
-        phases.extend(colliding_phases(model, checker, &space.spline(from), &hanging, 1000));
+        phases.extend(colliding_phases(model, checker, &space.spline(from), hanging, 1000));
         phases.sort_by(f64::total_cmp);
         phases.dedup();
         let refined = space.at_phases(&phases, settings.eval_points);
@@ -210,7 +228,7 @@ pub fn refine_from(
             &refined,
             from,
             &search_settings,
-            &hanging,
+            hanging,
             opts.sigma,
             opts.repair_generations,
             settings.seed,
