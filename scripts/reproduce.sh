@@ -117,6 +117,9 @@ wall) vp_arch=(2 128) vp_epochs=(--epochs 50) ;;
 trees) vp_arch=(5 128) vp_epochs=(--epochs 50) ;;
 esac
 oc_epochs=(--epochs 50)
+# The shipped control nets' training seeds: none seed 3 (the best of seeds 1–3 on the tuning
+# set, docs/REPRODUCTION.md "Training seeds"), wall seed 1.
+oc_seed=$([ "$scenario" = none ] && echo 3 || echo 1)
 if [ -n "$grid_small" ]; then vp_epochs=("${epochs[@]}") oc_epochs=("${epochs[@]}"); fi
 vp_model=$out/models/via-point-$scenario.safetensors
 oc_model=$out/models/control-$scenario.safetensors
@@ -125,7 +128,7 @@ if want train; then
         "${vp_epochs[@]}" --seed 1 --out "$vp_model"
     if [ "$scenario" != trees ]; then
         [ -f "$oc_model" ] || run train "${split[@]}" --data "$oc_train" --policy control --layers 3 --width 128 "${oc_epochs[@]}" \
-            --seed 1 --out "$oc_model"
+            --seed "$oc_seed" --out "$oc_model"
     fi
 fi
 
@@ -175,7 +178,7 @@ if want robust && [ "$scenario" = wall ]; then
     [ -f "$out/robust-wall-oc/report.md" ] || run --crane docs/reproduction/robust-crane/crane.toml eval --model "$oc_model" \
         --test "$oc_test" --report "$out/robust-wall-oc" --until-goal 90 --expert-step-cap 90 "${limit[@]}"
 fi
-# The chosen cells trained with seeds 1, 2 and 3 (seed 1 is the shipped net's recipe),
+# The chosen cells trained with seeds 1, 2 and 3 (the shipped nets': seed 1, none control 3),
 # each evaluated on the tuning and the test set; `seeds.md` has the rates with their
 # Wilson 95 % intervals and mean ± sd over the seeds beside the shipped net's.
 if want seeds; then
