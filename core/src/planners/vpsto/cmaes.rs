@@ -15,12 +15,10 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
-use super::products::lower_times;
+use super::normal::Normals;
+use super::products::{add_product, lower_times};
 use crate::planners::{StopKind, StopReason};
 use nalgebra::{DMatrix, DMatrixViewMut, DVectorView};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 
 /// Options; `None` sizes take the tutorial defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -95,7 +93,8 @@ pub struct Cmaes {
     a_mat: DMatrix<f64>,
     pc: Vec<f64>,
     ps: Vec<f64>,
-    rng: ChaCha8Rng,
+    /// Standard normal deviates from a `ChaCha8Rng` seeded with `options.seed`.
+    rng: Normals,
     /// Standard-normal samples, λ × n (row per candidate).
     z: Vec<f64>,
     /// Candidates, λ × n (row per candidate).
@@ -148,26 +147,49 @@ fn cholesky(n: usize, c: &[f64], l: &mut [f64]) -> bool {
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, _: S) -> bool {
             // Rows of column j in blocks of B whose partial sums stay in registers while
-            // the finished columns k < j are run through in ascending k.
+            // the finished columns k < j are run through in ascending k, two blocks at a
+            // time where they fit (independent chains: the subtractions' latency overlaps);
+            // the last block ends at row n, overlapping the one before it and writing only
+            // its new rows (the same expressions give the same bits). Below B rows, entry
+            // by entry.
             const B: usize = 8;
             let Op { n, c, l } = self;
+            #[inline(always)]
+            fn rows<const R: usize>(n: usize, j: usize, i0: usize, c: &[f64], done: &[f64]) -> [f64; R] {
+                let mut acc: [f64; R] = c[j * n + i0..j * n + i0 + R].try_into().expect("block");
+                for k in 0..j {
+                    let lk = &done[k * n..(k + 1) * n];
+                    let ljk = lk[j];
+                    let li: &[f64; R] = lk[i0..i0 + R].try_into().expect("block");
+                    for m in 0..R {
+                        acc[m] -= li[m] * ljk;
+                    }
+                }
+                acc
+            }
             for j in 0..n {
                 let (done, rest) = l.split_at_mut(j * n);
                 let col = &mut rest[..n];
                 col[..j].iter_mut().for_each(|v| *v = 0.0);
                 let mut i0 = j;
-                while i0 + B <= n {
-                    let mut acc: [f64; B] = c[j * n + i0..j * n + i0 + B].try_into().expect("block");
-                    for k in 0..j {
-                        let lk = &done[k * n..(k + 1) * n];
-                        let ljk = lk[j];
-                        let li: &[f64; B] = lk[i0..i0 + B].try_into().expect("block");
-                        for m in 0..B {
-                            acc[m] -= li[m] * ljk;
-                        }
+                if n >= B {
+                    while i0 + 2 * B <= n {
+                        col[i0..i0 + 2 * B].copy_from_slice(&rows::<{ 2 * B }>(n, j, i0, c, done));
+                        i0 += 2 * B;
                     }
-                    col[i0..i0 + B].copy_from_slice(&acc);
-                    i0 += B;
+                    if i0 + B <= n {
+                        col[i0..i0 + B].copy_from_slice(&rows::<B>(n, j, i0, c, done));
+                        i0 += B;
+                    }
+                    if i0 < n {
+                        let acc = rows::<B>(n, j, n - B, c, done);
+                        let skip = B - (n - i0);
+                        let dst: &mut [f64; B] = (&mut col[n - B..]).try_into().expect("block");
+                        for m in 0..B {
+                            dst[m] = if m >= skip { acc[m] } else { dst[m] };
+                        }
+                        i0 = n;
+                    }
                 }
                 for i in i0..n {
                     let mut v = c[j * n + i];
@@ -250,7 +272,7 @@ impl Cmaes {
             a_mat,
             pc: vec![0.0; n],
             ps: vec![0.0; n],
-            rng: ChaCha8Rng::seed_from_u64(options.seed),
+            rng: Normals::seed_from_u64(options.seed),
             z: vec![0.0; lambda * n],
             x: vec![0.0; lambda * n],
             generation: 0,
@@ -298,18 +320,11 @@ impl Cmaes {
         (&self.x_best, self.f_best)
     }
 
-    /// A standard normal deviate (ziggurat method of `rand_distr`: mostly one table
-    /// lookup, no logarithm).
-    fn normal(&mut self) -> f64 {
-        self.rng.sample(StandardNormal)
-    }
-
     /// Sample a new population: λ candidates, row `i` = `&x[i*n..(i+1)*n]`.
     pub fn ask(&mut self) -> &[f64] {
         let (n, lambda) = (self.n, self.lambda);
-        for v in 0..lambda * n {
-            self.z[v] = self.normal();
-        }
+        // `rand_distr::StandardNormal`'s deviates (ziggurat), bit for bit.
+        self.rng.fill(&mut self.z[..lambda * n]);
         // X − m = σ A Z, A lower triangular (column per candidate: column-major storage
         // equals the row-per-candidate layout).
         lower_times(n, self.a_mat.as_slice(), &self.z, self.sigma, &mut self.x);
@@ -413,11 +428,15 @@ impl Cmaes {
         }
         ys.transpose_to(yst);
         prev_c.copy_from_slice(&self.c);
+        {
+            let mut cm = DMatrixViewMut::from_slice(&mut self.c, n, n);
+            let pc = DVectorView::from_slice(&self.pc, n);
+            cm *= decay;
+            cm.ger(self.c1, &pc, &pc, 1.0);
+        }
+        // The rank-μ term `C += Y_w Yᵀ`: `gemm`'s bits without its operand packing.
+        add_product(n, m, ysw.as_slice(), yst.as_slice(), &mut self.c);
         let mut cm = DMatrixViewMut::from_slice(&mut self.c, n, n);
-        let pc = DVectorView::from_slice(&self.pc, n);
-        cm *= decay;
-        cm.ger(self.c1, &pc, &pc, 1.0);
-        cm.gemm(1.0, &*ysw, &*yst, 1.0);
         // Exact symmetry.
         for i in 0..n {
             for j in 0..i {
@@ -523,7 +542,13 @@ mod tests {
     /// for bit, and a Cholesky factor (nalgebra's, to rounding).
     #[test]
     fn cholesky_is_the_textbook_loop_bit_for_bit() {
-        let n = 40;
+        // Sizes with and without partial row blocks, and below one block.
+        for n in [40, 41, 17, 16, 9, 8, 5, 1] {
+            cholesky_case(n);
+        }
+    }
+
+    fn cholesky_case(n: usize) {
         let b = DMatrix::from_fn(n, n, |i, j| ((i * 31 + j * 17) % 23) as f64 / 7.0 - 1.5);
         let c = &b * b.transpose() + DMatrix::identity(n, n) * 0.5;
         let mut l = vec![f64::NAN; n * n];

@@ -29,6 +29,7 @@ mod cost;
 mod cost_tests;
 mod crane;
 pub mod mirror;
+mod normal;
 mod optimize;
 mod products;
 mod refine;

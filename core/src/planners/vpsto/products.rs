@@ -165,35 +165,63 @@ pub(crate) fn add_product(rows: usize, k: usize, x: &[f64], w: &[f64], out: &mut
         w: &'a [f64],
         out: &'a mut [f64],
     }
+    /// Rows `r0..r0 + R` of output column `j`: the k products accumulate in registers
+    /// (R/4 independent chains with AVX2, so that the multiply-adds' latency overlaps),
+    /// then one addition onto `out` for the rows from `from` on (a last block that overlaps
+    /// the previous one adds only its new rows; a select over all R rows, since a loop
+    /// with a run-time start would keep `acc` in memory).
+    #[inline(always)]
+    fn block<const R: usize, const FUSED: bool>(op: &mut Op<'_, FUSED>, r0: usize, from: usize, j: usize) {
+        let (rows, k) = (op.rows, op.k);
+        let wq = &op.w[j * k..(j + 1) * k];
+        let mut acc = [0.0f64; R];
+        for (l, &wl) in wq.iter().enumerate() {
+            let xl: &[f64; R] = op.x[l * rows + r0..l * rows + r0 + R].try_into().expect("block");
+            for r in 0..R {
+                acc[r] = madd::<FUSED>(xl[r], wl, acc[r]);
+            }
+        }
+        let skip = from - r0;
+        let o: &mut [f64; R] = (&mut op.out[j * rows + r0..j * rows + r0 + R]).try_into().expect("block");
+        for r in 0..R {
+            o[r] = if r >= skip { o[r] + acc[r] } else { o[r] };
+        }
+    }
     impl<const FUSED: bool> pulp::WithSimd for Op<'_, FUSED> {
         type Output = ();
         #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) {
-            // Blocks of R rows of one output column: the k products accumulate in
-            // registers down contiguous columns of X, then one addition onto `out`.
+        fn with_simd<S: pulp::Simd>(mut self, _: S) {
+            // Per output column, blocks of 40 or 32 rows, then of 8, the last one overlapping;
+            // with fewer than 8 rows, entry by entry.
             const R: usize = 8;
-            let Op { rows, k, x, w, out } = self;
-            for (wq, oq) in w.chunks_exact(k).zip(out.chunks_exact_mut(rows)) {
-                let mut r0 = 0;
-                while r0 + R <= rows {
-                    let mut acc = [0.0f64; R];
-                    for (l, &wl) in wq.iter().enumerate() {
-                        let xl: &[f64; R] = x[l * rows + r0..l * rows + r0 + R].try_into().expect("block");
-                        for r in 0..R {
-                            acc[r] = madd::<FUSED>(xl[r], wl, acc[r]);
+            let (rows, k) = (self.rows, self.k);
+            let cols = self.out.len() / rows;
+            for j in 0..cols {
+                if rows < R {
+                    for r in 0..rows {
+                        let mut acc = 0.0;
+                        for l in 0..k {
+                            acc = madd::<FUSED>(self.x[l * rows + r], self.w[j * k + l], acc);
                         }
+                        self.out[j * rows + r] += acc;
                     }
-                    for (o, a) in oq[r0..r0 + R].iter_mut().zip(acc) {
-                        *o += a;
-                    }
+                    continue;
+                }
+                let mut r0 = 0;
+                while r0 + 5 * R <= rows {
+                    block::<{ 5 * R }, FUSED>(&mut self, r0, r0, j);
+                    r0 += 5 * R;
+                }
+                while r0 + 4 * R <= rows {
+                    block::<{ 4 * R }, FUSED>(&mut self, r0, r0, j);
+                    r0 += 4 * R;
+                }
+                while r0 + R <= rows {
+                    block::<R, FUSED>(&mut self, r0, r0, j);
                     r0 += R;
                 }
-                for (r, o) in oq.iter_mut().enumerate().skip(r0) {
-                    let mut acc = 0.0;
-                    for (l, &wl) in wq.iter().enumerate() {
-                        acc = madd::<FUSED>(x[l * rows + r], wl, acc);
-                    }
-                    *o += acc;
+                if r0 < rows {
+                    block::<R, FUSED>(&mut self, rows - R, r0, j);
                 }
             }
         }
@@ -257,9 +285,18 @@ mod tests {
     #[test]
     fn add_product_is_gemm_bit_for_bit() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for (rows, k, cols) in
-            [(250, 8, 10), (250, 8, 6), (13, 7, 9), (6, 6, 6), (250, 3, 10), (4, 8, 10), (9, 300, 7)]
-        {
+        for (rows, k, cols) in [
+            (250, 8, 10),
+            (250, 8, 6),
+            (40, 50, 40),
+            (41, 25, 40),
+            (80, 8, 3),
+            (13, 7, 9),
+            (6, 6, 6),
+            (250, 3, 10),
+            (4, 8, 10),
+            (9, 300, 7),
+        ] {
             let x = normals(&mut rng, rows * k, 1.0);
             let w = normals(&mut rng, k * cols, 0.5);
             let c = normals(&mut rng, rows * cols, 2.0);
