@@ -13,7 +13,7 @@ use std::time::Instant;
 
 /// Returns (final T, cost, CPU seconds, generations, stop key).
 fn mirror(seed: u64, iterations: usize, hist: Option<f64>) -> (f64, f64, f64, usize, &'static str) {
-    let space = mirror::space();
+    let space = mirror::counting_space();
     let opts = CmaesOptions {
         popsize: Some(50),
         sigma0: std::env::var("MIRROR_SIGMA").ok().and_then(|v| v.parse().ok()).unwrap_or(0.5),

@@ -146,6 +146,38 @@ fn population_durations_match_the_full_basis() {
     assert!(some_inside, "the test population should touch the box");
 }
 
+/// A space that counts the mirror's box in the rollout (positions not kept) gives
+/// `count_inside_box`'s counts and the plain rollout's extremes, hence the same costs and
+/// the same search, bit for bit — for populations with and without a partial block of 8.
+#[test]
+fn counting_space_is_the_plain_rollout_bit_for_bit() {
+    let (plain, counting) = (mirror::space(), mirror::counting_space());
+    for lambda in [50, 8, 17, 3] {
+        let pop: Vec<f64> =
+            (0..lambda * plain.dim()).map(|i| 1.2 * ((i * 7919 % 1013) as f64 / 506.5 - 1.0)).collect();
+        let (a, b) = (plain.rollout(&pop), counting.rollout(&pop));
+        assert!(a.has_positions());
+        assert_eq!(b.has_positions(), lambda < 8);
+        let mut counts = vec![0.0; lambda];
+        a.count_inside_box(&[0.5; 5], &[0.25; 5], &mut counts);
+        assert_eq!(b.box_counts(), Some(&counts[..]));
+        assert!(counts.iter().any(|&c| c > 0.0) || lambda < 8, "some candidate touches the box");
+        let (mut ca, mut cb) = (vec![0.0; lambda], vec![0.0; lambda]);
+        mirror::cost_batch(&plain, &a, &mut ca);
+        mirror::cost_batch(&counting, &b, &mut cb);
+        for c in 0..lambda {
+            assert_eq!(ca[c].to_bits(), cb[c].to_bits(), "λ {lambda}, candidate {c}");
+        }
+    }
+    let opts = CmaesOptions { popsize: Some(50), max_iterations: 60, seed: 3, ..CmaesOptions::default() };
+    let run = |space: &craneplan::planners::vpsto::ViaPointSpace| {
+        let cost = |ro: &Rollouts, out: &mut [f64]| mirror::cost_batch(space, ro, out);
+        optimize(space, &vec![0.0; space.dim()], opts.clone(), false, cost)
+    };
+    let (a, b) = (run(&plain), run(&counting));
+    assert_eq!((a.x, a.cost.to_bits()), (b.x, b.cost.to_bits()));
+}
+
 /// The reference-mirror problem (the public reference's benchmark), one seed, fewer generations than the benchmark.
 #[test]
 fn reference_mirror_reaches_reference_quality() {

@@ -342,7 +342,26 @@ impl Cmaes {
     }
 
     /// Update the distribution from the values of the last population (same order).
+    ///
+    /// Compiled for the CPU's widest SIMD level (`pulp`, as the kernels): element-wise
+    /// loops without fused multiply-adds, so the same bits at every level.
     pub fn tell(&mut self, values: &[f64]) {
+        struct Op<'a> {
+            es: &'a mut Cmaes,
+            values: &'a [f64],
+        }
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                self.es.tell_body(self.values)
+            }
+        }
+        pulp::Arch::new().dispatch(Op { es: self, values })
+    }
+
+    #[inline(always)]
+    fn tell_body(&mut self, values: &[f64]) {
         let (n, lambda) = (self.n, self.lambda);
         assert_eq!(values.len(), lambda, "one value per candidate");
         self.evaluations += lambda;

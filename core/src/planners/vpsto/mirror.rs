@@ -25,10 +25,24 @@ pub fn cost(space: &ViaPointSpace, ro: &Rollouts, c: usize) -> f64 {
     combine(space, ro, c, inside as f64)
 }
 
+/// The problem's search space whose rollouts count the phases inside the box in the same
+/// pass as the positions, keeping none ([`ViaPointSpace::counting_box`]): what the
+/// benchmark searches with [`cost_batch`]; the same results, bit for bit, as [`space`].
+pub fn counting_space() -> ViaPointSpace {
+    space().counting_box(&CENTER, &HALF)
+}
+
 /// [`cost`] of every candidate of `ro` into `out`: the box test runs over all candidates
-/// at once ([`Rollouts::count_inside_box`]); the same values as [`cost`], bit for bit.
+/// at once ([`Rollouts::count_inside_box`], or the counts of a [`counting_space`]'s
+/// rollout); the same values as [`cost`], bit for bit.
 pub fn cost_batch(space: &ViaPointSpace, ro: &Rollouts, out: &mut [f64]) {
-    ro.count_inside_box(&CENTER, &HALF, out);
+    match ro.box_counts() {
+        Some(counts) => {
+            assert_eq!(space.counted_box(), Some((&CENTER[..], &HALF[..])), "the mirror's box");
+            out.copy_from_slice(counts);
+        }
+        None => ro.count_inside_box(&CENTER, &HALF, out),
+    }
     for (c, v) in out.iter_mut().enumerate() {
         *v = combine(space, ro, c, *v);
     }

@@ -149,6 +149,136 @@ impl SegmentSamples {
         }
     }
 
+    /// [`Self::evaluate`] fused with [`Rollouts::count_inside_box`] for `cands ≥ 8`
+    /// candidates of `D` joints: the extremes of every column and, per candidate, the
+    /// number of phases at which all its joints lie strictly inside the box
+    /// `|q_j − center_j| < half_j` — without storing the positions. Candidates run in
+    /// blocks of 8 (the last block ends at candidate `cands`, overlapping the one before
+    /// it and writing the same values again); per block the segments, their phases and the
+    /// joints, with the same expressions as [`Self::evaluate`] and `count_inside_box`, so
+    /// every extreme and count has the same bits as theirs.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn evaluate_box<const D: usize>(
+        &self,
+        cands: usize,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        center: &[f64],
+        half: &[f64],
+        out: &mut Extremes,
+        counts: &mut [f64],
+    ) {
+        struct Op<'a, const D: usize> {
+            seg: &'a SegmentSamples,
+            cands: usize,
+            knots: [&'a [f64]; 3],
+            boxed: [&'a [f64]; 2],
+            out: &'a mut Extremes,
+            counts: &'a mut [f64],
+        }
+        impl<const D: usize> pulp::WithSimd for Op<'_, D> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                let Op { seg, cands, knots: [q, v, a], boxed: [center, half], out, counts } = self;
+                seg.evaluate_box_kernel::<D>(cands, q, v, a, center, half, out, counts);
+            }
+        }
+        assert!(cands >= 8 && center.len() == D && half.len() == D && counts.len() == cands);
+        pulp::Arch::new().dispatch(Op::<D> {
+            seg: self,
+            cands,
+            knots: [q, v, a],
+            boxed: [center, half],
+            out,
+            counts,
+        });
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn evaluate_box_kernel<const D: usize>(
+        &self,
+        cands: usize,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        center: &[f64],
+        half: &[f64],
+        out: &mut Extremes,
+        counts: &mut [f64],
+    ) {
+        const B: usize = 8;
+        let cols = D * cands;
+        let inv_h = 1.0 / self.h;
+        out.vel.clear();
+        out.vel.resize(cols, 0.0);
+        out.acc.clear();
+        out.acc.resize(cols, 0.0);
+        let max = |m: f64, x: f64| if x > m { x } else { m };
+        let inside = |q: f64, c: f64, h: f64| if (q - c).abs() < h { 1.0 } else { 0.0 };
+        let load = |x: &[f64], i: usize, j: usize, c0: usize| -> [f64; B] {
+            let at = i * cols + j * cands + c0;
+            x[at..at + B].try_into().expect("block")
+        };
+        // Per block: per segment, chunks of at most P phases; per joint, its coefficients
+        // and running maximum |q'| in registers while the chunk's phases are run through,
+        // each phase's inside-the-box product kept per phase of the chunk.
+        const P: usize = 16;
+        let mut c0 = 0;
+        while c0 < cands {
+            let c0b = c0.min(cands - B);
+            let mut vel = [[0.0f64; B]; D];
+            let mut acc = [[0.0f64; B]; D];
+            let mut count = [0.0f64; B];
+            for (i, r) in self.ranges.iter().enumerate() {
+                let Some((f, l)) = *r else { continue };
+                let (tf, tl) = (self.tau[f], self.tau[l]);
+                for taus in self.tau[f..=l].chunks(P) {
+                    let mut all = [[1.0f64; B]; P];
+                    for j in 0..D {
+                        let (q0, v0, a0) = (load(q, i, j, c0b), load(v, i, j, c0b), load(a, i, j, c0b));
+                        let a1 = load(a, i + 1, j, c0b);
+                        let da: [f64; B] = std::array::from_fn(|m| (a1[m] - a0[m]) * inv_h);
+                        let hs: [f64; B] = std::array::from_fn(|m| 0.5 * da[m]);
+                        let j6: [f64; B] = std::array::from_fn(|m| da[m] / 6.0);
+                        if taus.as_ptr() == self.tau[f..].as_ptr() {
+                            let acc = &mut acc[j];
+                            for m in 0..B {
+                                acc[m] =
+                                    max(max(acc[m], (a0[m] + da[m] * tf).abs()), (a0[m] + da[m] * tl).abs());
+                            }
+                        }
+                        let (c, h) = (center[j], half[j]);
+                        let mut vj = vel[j];
+                        for (n, &t) in taus.iter().enumerate() {
+                            let all = &mut all[n];
+                            for m in 0..B {
+                                vj[m] = max(vj[m], (v0[m] + t * (a0[m] + hs[m] * t)).abs());
+                                let p = q0[m] + t * (v0[m] + t * (0.5 * a0[m] + t * j6[m]));
+                                all[m] *= inside(p, c, h);
+                            }
+                        }
+                        vel[j] = vj;
+                    }
+                    for all in &all[..taus.len()] {
+                        for m in 0..B {
+                            count[m] += all[m];
+                        }
+                    }
+                }
+            }
+            for j in 0..D {
+                let at = j * cands + c0b;
+                out.vel[at..at + B].copy_from_slice(&vel[j]);
+                out.acc[at..at + B].copy_from_slice(&acc[j]);
+            }
+            counts[c0b..c0b + B].copy_from_slice(&count);
+            c0 += B;
+        }
+    }
+
     /// Phase velocity and acceleration at every evaluation phase of one column, from its
     /// knot values `v` and `a` (N each; the slow path, for counting violations).
     fn all(&self, v: Vec<f64>, a: Vec<f64>) -> impl Iterator<Item = (f64, f64)> + '_ {
@@ -195,6 +325,10 @@ pub struct Rollouts {
     pub(super) extremes: Extremes,
     /// Scratch: the population transposed, D·λ × (N−2).
     pub(super) xt: DMatrix<f64>,
+    /// Per candidate, the phases inside the space's counted box
+    /// ([`ViaPointSpace::counting_box`](super::ViaPointSpace::counting_box)); empty if it
+    /// has none.
+    pub(super) box_counts: Vec<f64>,
 }
 
 impl Rollouts {
@@ -208,6 +342,20 @@ impl Rollouts {
     #[inline]
     fn column(&self, cand: usize, j: usize) -> usize {
         j * self.cands + cand
+    }
+
+    /// Per candidate, the number of phases at which all its joints lie strictly inside
+    /// the box of the space that rolled it out, if it counts one
+    /// ([`ViaPointSpace::counting_box`](super::ViaPointSpace::counting_box)):
+    /// [`Self::count_inside_box`]'s values for that box.
+    pub fn box_counts(&self) -> Option<&[f64]> {
+        (self.box_counts.len() == self.cands && self.cands > 0).then_some(&self.box_counts[..])
+    }
+
+    /// Whether the positions at the phases are kept ([`Self::phase`], [`Self::position`]):
+    /// not by a space that counts a box for populations of 8 candidates or more.
+    pub fn has_positions(&self) -> bool {
+        self.pos.len() == self.n_phases() * self.cols
     }
 
     /// Number of candidates λ.
@@ -319,42 +467,55 @@ impl Rollouts {
             type Output = ();
             #[inline(always)]
             fn with_simd<S: pulp::Simd>(self, _: S) {
-                // Blocks of B candidates whose counts stay in registers over all phases
-                // and joints; the last `n % B` candidates one by one.
+                // Phase by phase (the positions stream through the cache once), blocks of
+                // B candidates per phase; with n ≥ B the last block ends at candidate n,
+                // overlapping the one before it and adding only to its new candidates.
+                // Each count is a sum of exact 0s and 1s, so the order is immaterial.
                 const B: usize = 8;
                 let Op { ro, center, half, counts } = self;
                 let (n, cols) = (ro.cands, ro.cols);
-                let blocks = n / B * B;
+                counts.iter_mut().for_each(|c| *c = 0.0);
                 let inside = |q: f64, c: f64, h: f64| if (q - c).abs() < h { 1.0 } else { 0.0 };
-                for c0 in (0..blocks).step_by(B) {
-                    let mut count = [0.0; B];
+                if n < B {
                     for row in ro.pos.chunks_exact(cols) {
-                        let mut all = [1.0; B];
-                        for (j, (&c, &h)) in center.iter().zip(half).enumerate() {
-                            let q: &[f64; B] = row[j * n + c0..j * n + c0 + B].try_into().expect("block");
-                            for m in 0..B {
-                                all[m] *= inside(q[m], c, h);
-                            }
-                        }
-                        for m in 0..B {
-                            count[m] += all[m];
-                        }
-                    }
-                    counts[c0..c0 + B].copy_from_slice(&count);
-                }
-                for (cand, out) in counts.iter_mut().enumerate().skip(blocks) {
-                    *out = ro
-                        .pos
-                        .chunks_exact(cols)
-                        .map(|row| {
-                            center
+                        for (cand, out) in counts.iter_mut().enumerate() {
+                            *out += center
                                 .iter()
                                 .zip(half)
                                 .enumerate()
                                 .map(|(j, (&c, &h))| inside(row[j * n + cand], c, h))
-                                .product::<f64>()
-                        })
-                        .sum();
+                                .product::<f64>();
+                        }
+                    }
+                    return;
+                }
+                let block = |row: &[f64], c0: usize| -> [f64; B] {
+                    let mut all = [1.0; B];
+                    for (j, (&c, &h)) in center.iter().zip(half).enumerate() {
+                        let q: &[f64; B] = row[j * n + c0..j * n + c0 + B].try_into().expect("block");
+                        for m in 0..B {
+                            all[m] *= inside(q[m], c, h);
+                        }
+                    }
+                    all
+                };
+                let full = n / B * B;
+                for row in ro.pos.chunks_exact(cols) {
+                    for c0 in (0..full).step_by(B) {
+                        let all = block(row, c0);
+                        let out: &mut [f64; B] = (&mut counts[c0..c0 + B]).try_into().expect("block");
+                        for m in 0..B {
+                            out[m] += all[m];
+                        }
+                    }
+                    if full < n {
+                        let (c0, skip) = (n - B, B - (n - full));
+                        let all = block(row, c0);
+                        let out: &mut [f64; B] = (&mut counts[c0..c0 + B]).try_into().expect("block");
+                        for m in 0..B {
+                            out[m] += if m >= skip { all[m] } else { 0.0 };
+                        }
+                    }
                 }
             }
         }

@@ -28,6 +28,9 @@ pub struct ViaPointSpace {
     /// D values are contiguous).
     c: [DMatrix<f64>; 3],
     segments: SegmentSamples,
+    /// A box (centre, half-extent per joint) whose phases inside every rollout counts
+    /// ([`Self::counting_box`]).
+    counted_box: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl ViaPointSpace {
@@ -84,7 +87,25 @@ impl ViaPointSpace {
             w,
             c,
             segments: SegmentSamples::new(n_knots, phases),
+            counted_box: None,
         }
+    }
+
+    /// The same space whose rollouts also count, per candidate, the phases at which all
+    /// joints lie strictly inside the box `|q_j − center_j| < half_j`
+    /// ([`Rollouts::box_counts`]: [`Rollouts::count_inside_box`]'s values, bit for bit). A
+    /// population of 8 candidates or more (of at most 8 joints) is then rolled out and
+    /// counted in one pass that keeps no positions ([`Rollouts::has_positions`] is false):
+    /// what a cost that needs only the box test (the reference mirror's) gains from.
+    pub fn counting_box(mut self, center: &[f64], half: &[f64]) -> Self {
+        assert!(center.len() == self.dof && half.len() == self.dof, "one box extent per joint");
+        self.counted_box = Some((center.to_vec(), half.to_vec()));
+        self
+    }
+
+    /// The box of [`Self::counting_box`], if any.
+    pub fn counted_box(&self) -> Option<(&[f64], &[f64])> {
+        self.counted_box.as_ref().map(|(c, h)| (&c[..], &h[..]))
     }
 
     /// Dimension of the search space, `D·(N−2)`.
@@ -153,6 +174,7 @@ impl ViaPointSpace {
             segments: self.segments.clone(),
             extremes: Extremes::default(),
             xt: DMatrix::zeros(0, 0),
+            box_counts: Vec::new(),
         };
         self.rollout_into(pop, &mut ro);
         ro
@@ -199,6 +221,24 @@ impl ViaPointSpace {
             }
             products::add_product(cols, nv, xt.as_slice(), self.w[q].as_slice(), m.as_mut_slice());
         }
+        ro.box_counts.clear();
+        if let Some((center, half)) = &self.counted_box
+            && cands >= 8
+        {
+            ro.pos.clear();
+            ro.box_counts.resize(cands, 0.0);
+            let (q, v, a) = (ro.knot_pos.as_slice(), ro.knot_vel.as_slice(), ro.knot_acc.as_slice());
+            let (seg, ext, counts) = (&self.segments, &mut ro.extremes, &mut ro.box_counts[..]);
+            macro_rules! fused {
+                ($($d:literal)*) => {
+                    match self.dof {
+                        $($d => return seg.evaluate_box::<$d>(cands, q, v, a, center, half, ext, counts),)*
+                        _ => {}
+                    }
+                };
+            }
+            fused!(1 2 3 4 5 6 7 8);
+        }
         ro.pos.resize(self.segments.tau.len() * cols, 0.0);
         self.segments.evaluate(
             cols,
@@ -208,5 +248,11 @@ impl ViaPointSpace {
             &mut ro.pos,
             &mut ro.extremes,
         );
+        if let Some((center, half)) = &self.counted_box {
+            ro.box_counts.resize(cands, 0.0);
+            let mut counts = std::mem::take(&mut ro.box_counts);
+            ro.count_inside_box(center, half, &mut counts);
+            ro.box_counts = counts;
+        }
     }
 }
