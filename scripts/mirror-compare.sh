@@ -10,7 +10,7 @@ rounds=${1:-3}
 : "${VPSTO_SRC:?set VPSTO_SRC to a checkout of github.com/JuJankowski/vp-sto}"
 py=${PYTHON:-python3}
 cargo bench -p craneplan --bench vpsto --no-run 2>/dev/null
-bench=$(ls -t target/release/deps/vpsto-* | grep -v '\.d$' | head -1)
+bench=$(ls -t "${CARGO_TARGET_DIR:-target}"/release/deps/vpsto-* | grep -v '\.d$' | head -1)
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 for r in $(seq "$rounds"); do
     echo "== round $r: reference"

@@ -106,8 +106,9 @@ impl RngCore for Normals {
 
 /// `rand_distr` 0.5.1's `ZIG_NORM_X` (src/ziggurat_tables.rs, MIT/Apache-2.0): the
 /// layers' right edges of its 256-layer normal ziggurat. The stream test fails if it
-/// differs from the table `rand_distr` samples with.
+/// differs from the table `rand_distr` samples with. The literals are its, digit for digit.
 #[rustfmt::skip]
+#[allow(clippy::excessive_precision)]
 static ZIG_NORM_X: [f64; 257] = [
     3.910757959537090045, 3.654152885361008796, 3.449278298560964462, 3.320244733839166074,
     3.224575052047029100, 3.147889289517149969, 3.083526132001233044, 3.027837791768635434,
@@ -199,7 +200,7 @@ mod tests {
                 for (k, &a) in buf[..len].iter().enumerate() {
                     let b: f64 = theirs.sample(StandardNormal);
                     assert_eq!(a.to_bits(), b.to_bits(), "seed {seed} round {round} deviate {k}: {a} vs {b}");
-                    tail += usize::from(b.abs() > 3.654152885361008796);
+                    tail += usize::from(b.abs() > 3.654_152_885_361_009);
                 }
                 let (a, b): (f64, f64) = (ours.next(), theirs.sample(StandardNormal));
                 assert_eq!(a.to_bits(), b.to_bits(), "seed {seed} round {round}: single");
