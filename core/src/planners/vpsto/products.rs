@@ -5,7 +5,8 @@
 //!   triangular): about 60 % of the multiply-adds;
 //! * [`add_product`]: the knot quantities `C + Xᵀ W` of the rollout, an inner dimension of
 //!   N − 2 = 8: without `matrixmultiply`'s packing of both operands and its buffer
-//!   allocation on every call, which cost more than the 8 multiply-adds per entry.
+//!   allocation on every call, which cost more than the 8 multiply-adds per entry; and
+//!   CMA-ES's rank-μ term `C + Y_w Yᵀ` (n × λ by λ × n), without the packing.
 //!
 //! Why bit-identical matters: every seeded plan, data set and trained net depends on these
 //! products, and the docs' figures are reproducible from their commands. For the sizes
