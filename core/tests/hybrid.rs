@@ -101,18 +101,15 @@ fn a_bad_guess_falls_back() {
         (1..=8).map(|i| p.start_qa + (p.goal_qa - p.start_qa) * (i as f64 / 9.0)).collect();
     let s = vpsto::VpstoSettings::default();
     let mut settings = PlannerSettings::seeded(3);
-    settings.hybrid.generations = 0;
-    settings.hybrid.repair_generations = 0;
-    settings.hybrid.sigma = 1e-9;
+    settings.hybrid.refine.generations = 0;
+    settings.hybrid.refine.repair_generations = 0;
+    settings.hybrid.refine.sigma = 1e-9;
     let opts = vpsto::RefineOptions {
         sigma: 0.1,
-        population: 16,
         generations: 0,
-        stall_generations: 8,
-        stall_tolerance: 1e-3,
-        eval_points: 40,
         repair_generations: 0,
         swing_aware: true,
+        ..Default::default()
     };
     let r = vpsto::refine_from(&m, &checker, &p.start_qa, &p.goal_qa, &via, &s, &opts, &none);
     assert_eq!(r.generations(), 0);
@@ -215,13 +212,10 @@ fn collision_verdicts_agree_with_the_full_checks() {
             let checker = CollisionChecker::new(&m, &p.scenario.scene());
             let opts = vpsto::RefineOptions {
                 sigma: 0.1,
-                population: 16,
                 generations: 0,
-                stall_generations: 8,
-                stall_tolerance: 1e-3,
-                eval_points: 40,
                 repair_generations: 0,
                 swing_aware: false,
+                ..Default::default()
             };
             let r = vpsto::refine_from(
                 &m,

@@ -28,26 +28,14 @@ use crate::planners::vpsto::{self, RefineOptions, RefineStage};
 use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 
 /// Settings of the hybrid planners ([`Planner::VpstoHybrid`], [`Planner::OcHybrid`]).
+/// In JSON one flat object: the fields of [`RefineOptions`] beside the iLQR hybrid's.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default)]
 pub struct HybridSettings {
-    /// VP-STO hybrid: CMA-ES step size around the net's via-points (whitened
-    /// coordinates; cold VP-STO starts with `vpsto.sigma0` = 0.5).
-    pub sigma: f64,
-    /// VP-STO hybrid: population of the shortening search (cold VP-STO: `vpsto.population`).
-    pub population: usize,
-    /// VP-STO hybrid: generation cap of the shortening search (0: validate the guess as it is).
-    pub generations: usize,
-    /// VP-STO hybrid: the shortening search stops when its best cost improved by less than
-    /// `stall_tolerance` s over `stall_generations` generations.
-    pub stall_generations: usize,
-    pub stall_tolerance: f64,
-    /// VP-STO hybrid: evaluation phases K of the shortening search's cost (0: `vpsto.eval_points`;
-    /// the dense validation afterwards checks between them).
-    pub eval_points: usize,
-    /// VP-STO hybrid: generation cap of the repair search (stops at the first candidate
-    /// that passes the validation) where neither the shortened plan nor the guess passes.
-    pub repair_generations: usize,
+    /// VP-STO hybrid: its shortening and repair searches; `swing_aware` (both hybrids):
+    /// validate with the swing-aware replay as well as the dense check.
+    #[serde(flatten)]
+    pub refine: RefineOptions,
     /// iLQR hybrid: the short solve starts at the first rollout state within the MPC's goal
     /// tolerance scaled by this factor (energy by its square).
     pub near_scale: f64,
@@ -61,43 +49,19 @@ pub struct HybridSettings {
     /// iLQR hybrid: roll the control net out only until the near tolerance (the short
     /// solve's start; its warm start is zero beyond), else for the horizon in effect.
     pub rollout_to_near: bool,
-    /// Validate with the swing-aware replay as well as the dense check (both hybrids),
-    /// and run the VP-STO fallback swing-aware.
-    pub swing_aware: bool,
 }
 
 impl Default for HybridSettings {
+    /// Tuned on seed 424242 (docs/DECISIONS.md "Hybrids").
     fn default() -> Self {
         HybridSettings {
-            sigma: 0.3,
-            population: 16,
-            generations: 30,
-            stall_generations: 8,
-            stall_tolerance: 1e-3,
-            eval_points: 40,
-            repair_generations: 30,
+            refine: RefineOptions::default(),
             near_scale: 8.0,
             tail_steps: 20,
             tail_iterations: 10,
             tail_back: 8,
             tail_tries: 2,
             rollout_to_near: true,
-            swing_aware: true,
-        }
-    }
-}
-
-impl HybridSettings {
-    fn refine_options(&self) -> RefineOptions {
-        RefineOptions {
-            sigma: self.sigma,
-            population: self.population,
-            generations: self.generations,
-            stall_generations: self.stall_generations,
-            stall_tolerance: self.stall_tolerance,
-            eval_points: self.eval_points,
-            repair_generations: self.repair_generations,
-            swing_aware: self.swing_aware,
         }
     }
 }
@@ -269,7 +233,6 @@ pub(super) fn vpsto_hybrid(
     let checker = CollisionChecker::new(model, &problem.scenario.scene());
     let h = settings.hybrid;
     let s = &settings.vpsto;
-    let opts = h.refine_options();
     let r = vpsto::refine_from_with(
         model,
         &checker,
@@ -278,7 +241,7 @@ pub(super) fn vpsto_hybrid(
         goal_qa,
         &via,
         s,
-        &opts,
+        &h.refine,
         control,
     );
     let refined_stage = match r.stage {
@@ -314,7 +277,7 @@ pub(super) fn vpsto_hybrid(
         });
     }
     let mut cold = s.clone();
-    cold.swing_aware |= h.swing_aware;
+    cold.swing_aware |= h.refine.swing_aware;
     let f = vpsto::plan_with(model, &checker, start_qa, goal_qa, &cold, control);
     let ok = f.validation.collision_free && f.swing_collision_free != Some(false);
     let it = Some(f.iterations);
@@ -409,12 +372,12 @@ pub(super) fn oc_hybrid(
         let goal = crate::planners::ilqr::GoalCheck::new(model, goal_qa);
         s.tolerance.holds(&goal.measure(model, &mut crate::model::Data::new(model), &x))
     };
-    if at_goal && passes_model(model, &checker, &rollout.trajectory, h.swing_aware) {
+    if at_goal && passes_model(model, &checker, &rollout.trajectory, h.refine.swing_aware) {
         let why = format!("the control net's rollout reached the goal in {guess_steps} steps, validated");
         return Ok(exact_plan(rollout.trajectory, HybridStage::Guess, 0, why));
     }
     if let Some((traj, it)) = short_solve(model, &scene, goal_qa, &rollout.trajectory, s, &h)
-        && passes_model(model, &checker, &traj, h.swing_aware)
+        && passes_model(model, &checker, &traj, h.refine.swing_aware)
     {
         let steps = traj.u.as_ref().map_or(0, Vec::len);
         let why = format!(
@@ -430,7 +393,7 @@ pub(super) fn oc_hybrid(
         // The MPC's plan obeys the model (its plant is the model): the dense validation
         // above is the swinging motion's; only the settling is simulated.
         let ok = v.collision_free
-            && (!h.swing_aware
+            && (!h.refine.swing_aware
                 || SwingReplay::new(model).settling_collision_free(model, &mut c, &r.trajectory));
         (v, ok && r.success)
     };

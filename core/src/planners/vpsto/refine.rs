@@ -11,24 +11,47 @@ use crate::planners::validation::collision_free_dense;
 use crate::planners::{RunControl, StopKind, StopReason, Trajectory};
 use crate::trajectory::{HangingOffset, crane_trajectory};
 
-/// How [`refine_from`] searches from its guess.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How [`refine_from`] searches from its guess: the VP-STO hybrid's searches (part of
+/// [`crate::planning::HybridSettings`], flattened into its JSON).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(default)]
 pub struct RefineOptions {
-    /// CMA-ES step size around the guess (whitened coordinates), both searches.
+    /// VP-STO hybrid: CMA-ES step size around the net's via-points (whitened coordinates),
+    /// both searches (cold VP-STO starts with `vpsto.sigma0` = 0.5).
     pub sigma: f64,
-    /// Shortening search: population, generation cap, and its stall test (stop when the
-    /// best cost improved by less than `stall_tolerance` s over `stall_generations`).
+    /// VP-STO hybrid: population of the shortening search (cold VP-STO: `vpsto.population`).
     pub population: usize,
+    /// VP-STO hybrid: generation cap of the shortening search (0: validate the guess as it is).
     pub generations: usize,
+    /// VP-STO hybrid: the shortening search stops when its best cost improved by less than
+    /// `stall_tolerance` s over `stall_generations` generations.
     pub stall_generations: usize,
     pub stall_tolerance: f64,
-    /// Evaluation phases K of the shortening search's cost (0: `settings.eval_points`).
+    /// VP-STO hybrid: evaluation phases K of the shortening search's cost (0:
+    /// `vpsto.eval_points`; the dense validation afterwards checks between them).
     pub eval_points: usize,
-    /// Repair search (stops at the first candidate that passes the validation) when
-    /// neither the shortened plan nor the guess passes; generation cap.
+    /// VP-STO hybrid: generation cap of the repair search (stops at the first candidate
+    /// that passes the validation) where neither the shortened plan nor the guess passes.
     pub repair_generations: usize,
-    /// Validate with the swing-aware replay as well as the dense check.
+    /// Validate with the swing-aware replay as well as the dense check (both hybrids; the
+    /// VP-STO hybrid's fallback then runs swing-aware too).
     pub swing_aware: bool,
+}
+
+impl Default for RefineOptions {
+    /// The hybrid's defaults (tuned on seed 424242: docs/DECISIONS.md "Hybrids").
+    fn default() -> Self {
+        RefineOptions {
+            sigma: 0.3,
+            population: 16,
+            generations: 30,
+            stall_generations: 8,
+            stall_tolerance: 1e-3,
+            eval_points: 40,
+            repair_generations: 30,
+            swing_aware: true,
+        }
+    }
 }
 
 /// Which candidate [`refine_from`] returns.
