@@ -354,6 +354,47 @@ impl CollisionChecker {
         self.collision_free_lazy()
     }
 
+    /// The crane bodies (indices into [`Self::crane_bodies`]) fixed to one of the model's
+    /// bodies `moving` (e.g. [`Model::bodies_moved_by`] of q5: the swinging grapple).
+    pub fn crane_bodies_on(&self, moving: &[usize]) -> Vec<usize> {
+        (0..self.bodies.len()).filter(|&b| self.bodies[b].body.is_some_and(|i| moving.contains(&i))).collect()
+    }
+
+    /// [`Self::collision_free`] restricted to the pairs of the crane bodies `bodies`
+    /// (indices into [`Self::crane_bodies`]), on placements already in `data`
+    /// (`forward_kinematics` of `q`, or of the bodies those are fixed to): the same
+    /// per-pair tests, so `false` exactly when one of those pairs collides. Only those
+    /// bodies' states are updated: a later `*_at_update` query needs a full update first.
+    /// For a configuration where only those bodies moved since a full check (a crane at
+    /// rest whose grapple swings).
+    pub fn collision_free_bodies_after_fk(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        q: &JointVector,
+        bodies: &[usize],
+    ) -> bool {
+        for &b in bodies {
+            self.update_body(model, data, q, b);
+        }
+        for i in 0..self.pairs.len() {
+            let (b, o) = self.pairs[i];
+            if !bodies.contains(&b) {
+                continue;
+            }
+            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
+            if !aabb_overlap(&state.aabb_min, &state.aabb_max, &obs.aabb_min, &obs.aabb_max) {
+                continue;
+            }
+            self.ensure_iso(b);
+            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
+            if convex::intersects(&state.iso, &state.shape, &obs.iso, &obs.shape, &mut self.scratch.simplex) {
+                return false;
+            }
+        }
+        true
+    }
+
     /// [`Self::collision_free`] for the placements of the last [`Self::update`].
     pub fn collision_free_at_update(&mut self) -> bool {
         self.collision_free_lazy()

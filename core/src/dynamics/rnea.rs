@@ -66,6 +66,22 @@ pub(super) fn rnea_after_fk_from<T: Real>(
     with_gravity: bool,
     first: usize,
 ) -> JointVector<T> {
+    rnea_after_fk_split(model, data, qd, qdd, with_gravity, 0, first)
+}
+
+/// [`rnea_after_fk_from`] whose forward pass also starts at body `forward_from`
+/// (`≤ first`): the velocities and accelerations of the bodies before it in `data` are
+/// kept and must be those of the same pass (same placements, joint rates and
+/// accelerations of their joints), so the result is bit for bit that of the full pass.
+pub(super) fn rnea_after_fk_split<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    qd: Option<&JointVector<T>>,
+    qdd: Option<&JointVector<T>>,
+    with_gravity: bool,
+    forward_from: usize,
+    first: usize,
+) -> JointVector<T> {
     check_data(model, data);
     // Base-acceleration trick: accelerating the world by −g upwards is equivalent to
     // gravity acting on every body, and keeps the recursion free of weight terms.
@@ -76,7 +92,7 @@ pub(super) fn rnea_after_fk_from<T: Real>(
 
     // Forward pass: velocities and accelerations (body frames), then the net force each
     // body needs, f = I a + v ×* I v.
-    for (i, body) in model.bodies.iter().enumerate() {
+    for (i, body) in model.bodies.iter().enumerate().skip(forward_from) {
         let s = motion_subspace::<T>(body);
         let m = multiplier::<T>(body);
         let x = *parent_placement(data, i);

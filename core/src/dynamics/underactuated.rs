@@ -3,8 +3,8 @@
 
 use super::crba::non_actuated_block_after_fk;
 use super::first_non_actuated_body;
-use super::rnea::rnea_after_fk_from;
-use crate::kinematics::forward_kinematics;
+use super::rnea::rnea_after_fk_split;
+use crate::kinematics::{forward_kinematics, forward_kinematics_from};
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NON_ACTUATED, NQ};
 use crate::spatial::{Real, real};
 use nalgebra::SVector;
@@ -76,10 +76,40 @@ pub fn non_actuated_after_fk<T: Real>(
     qd: &JointVector<T>,
     u: &ActuatedVector<T>,
 ) -> NonActuatedVector<T> {
+    non_actuated_after_fk_split(model, data, qd, u, 0)
+}
+
+/// [`non_actuated_acceleration`] for a configuration whose actuated joints, their rates
+/// and `u` are those of an earlier [`non_actuated_acceleration`] on `data` (only q5, q6
+/// and their rates differ: a crane at rest, or held on a fixed actuated motion at one
+/// instant, with its grapple swinging): the placements, velocities and accelerations of
+/// the bodies before the grapple's subtree ([`first_non_actuated_body`]) are kept from
+/// that call, the rest is computed as there. Bit for bit [`non_actuated_acceleration`];
+/// the 2-DoF pendulum on a fixed base, at the cost of the grapple's bodies only.
+pub fn non_actuated_acceleration_on_fixed_base<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    q: &JointVector<T>,
+    qd: &JointVector<T>,
+    u: &ActuatedVector<T>,
+) -> NonActuatedVector<T> {
+    let first = first_non_actuated_body(model).unwrap_or(0);
+    forward_kinematics_from(model, data, q, first);
+    non_actuated_after_fk_split(model, data, qd, u, first)
+}
+
+/// [`non_actuated_after_fk`] with the RNEA's forward pass from body `forward_from` on.
+fn non_actuated_after_fk_split<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    qd: &JointVector<T>,
+    u: &ActuatedVector<T>,
+    forward_from: usize,
+) -> NonActuatedVector<T> {
     let qdd = with_actuated(u, &NonActuatedVector::zeros());
     // Only the grapple's subtree loads q5 and q6: net forces of the other bodies are not needed.
     let first = first_non_actuated_body(model).unwrap_or(0);
-    let tau = rnea_after_fk_from(model, data, Some(qd), Some(&qdd), true, first);
+    let tau = rnea_after_fk_split(model, data, Some(qd), Some(&qdd), true, forward_from.min(first), first);
     let d = non_actuated_block_after_fk(model, data);
     let [i5, i6] = NON_ACTUATED;
     let r0 = tau[i5] + qd[i5] * real(model.viscous_friction[i5]);

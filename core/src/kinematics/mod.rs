@@ -68,6 +68,21 @@ pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, q: &JointV
     }
 }
 
+/// [`forward_kinematics`] of the bodies `first..` only: the placements of the bodies
+/// before `first` in `data` are kept and must be those of `q` (an earlier pass at a `q`
+/// with the same values of their joints). Bodies are in topological order, so the result
+/// is that of the full pass, bit for bit. For a crane at rest whose grapple swings.
+pub fn forward_kinematics_from<T: Real>(model: &Model, data: &mut Data<T>, q: &JointVector<T>, first: usize) {
+    for (i, body) in model.bodies.iter().enumerate().skip(first) {
+        let local = local_placement(body, joint_value(body, q));
+        data.parent_m_body[i] = local;
+        data.world_m_body[i] = match body.parent {
+            Some(p) => data.world_m_body[p].compose(&local),
+            None => local,
+        };
+    }
+}
+
 /// World placement of frame `frame` after [`forward_kinematics`].
 #[inline]
 pub fn frame_placement<T: Real>(model: &Model, data: &Data<T>, frame: usize) -> Se3<T> {

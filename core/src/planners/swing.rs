@@ -39,16 +39,20 @@
 //! joints: 0 for a grapple at rest, whatever its equilibrium offset.
 
 use super::Trajectory;
+#[cfg(test)]
+use super::validation::points_collision_free;
 use super::validation::{
-    Clearance, MIN_VALIDATION_POINTS, Validation, collision_free_dense, dense_clearance,
-    points_collision_free, validate,
+    Clearance, MIN_VALIDATION_POINTS, Validation, collision_free_dense, dense_clearance, validate,
 };
 use crate::collision::CollisionChecker;
+#[cfg(test)]
+use crate::dynamics::crba;
 use crate::dynamics::{
-    GrappleEnergy, NonActuatedVector, State, crba, grapple_energy, join_state, non_actuated_acceleration,
+    GrappleEnergy, NonActuatedVector, State, first_non_actuated_body, grapple_energy, join_state,
+    non_actuated_acceleration, non_actuated_acceleration_on_fixed_base, non_actuated_block_after_fk,
     split_state, step,
 };
-use crate::kinematics::{forward_kinematics, hanging_equilibrium, potential_energy};
+use crate::kinematics::{forward_kinematics, forward_kinematics_from, hanging_equilibrium, potential_energy};
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NON_ACTUATED, actuated_part};
 use crate::trajectory::HangingOffset;
 use nalgebra::Vector3;
@@ -188,11 +192,32 @@ impl FixedCraneEnergy {
         (FixedCraneEnergy { pendulum, v_eq: v_now - e.potential, reference: e.reference }, e)
     }
 
+    #[cfg(test)]
     fn normalized(&self, model: &Model, data: &mut Data, q: &JointVector, qd: &JointVector) -> f64 {
         let d = crba(model, data, q);
         let [i5, i6] = NON_ACTUATED;
         let (w5, w6) = (qd[i5], qd[i6]);
         let kinetic = 0.5 * (d[(i5, i5)] * w5 * w5 + 2.0 * d[(i5, i6)] * w5 * w6 + d[(i6, i6)] * w6 * w6);
+        let potential = potential_energy(model, data, &self.pendulum) - self.v_eq;
+        (kinetic + potential) / self.reference
+    }
+
+    /// [`Self::normalized`] bit for bit, on a `data` whose placements of the bodies before
+    /// the grapple's subtree are those of `q` (the crane at rest): the kinematics of the
+    /// grapple's bodies and the `D_na` block of the mass matrix only (the full CRBA's
+    /// entries there, same operations in the same order).
+    fn normalized_on_fixed_base(
+        &self,
+        model: &Model,
+        data: &mut Data,
+        q: &JointVector,
+        qd: &JointVector,
+    ) -> f64 {
+        forward_kinematics_from(model, data, q, first_non_actuated_body(model).unwrap_or(0));
+        let d = non_actuated_block_after_fk(model, data);
+        let [i5, i6] = NON_ACTUATED;
+        let (w5, w6) = (qd[i5], qd[i6]);
+        let kinetic = 0.5 * (d[(0, 0)] * w5 * w5 + 2.0 * d[(0, 1)] * w5 * w6 + d[(1, 1)] * w6 * w6);
         let potential = potential_energy(model, data, &self.pendulum) - self.v_eq;
         (kinetic + potential) / self.reference
     }
@@ -204,6 +229,10 @@ impl FixedCraneEnergy {
 pub struct SwingReplay {
     pub settings: SwingSettings,
     data: Data,
+    /// Scratch of the settling tail: the crane at rest, the placements, velocities and
+    /// accelerations of the bodies before the grapple's subtree kept from the tail's first
+    /// state ([`non_actuated_acceleration_on_fixed_base`]).
+    tail_data: Data,
     /// Built on the first [`Self::replay`] (its swing angles; a table of equilibria).
     hanging: Option<HangingOffset>,
 }
@@ -238,7 +267,7 @@ impl SwingReplay {
     }
 
     pub fn with_settings(model: &Model, settings: SwingSettings) -> Self {
-        SwingReplay { settings, data: Data::new(model), hanging: None }
+        SwingReplay { settings, data: Data::new(model), tail_data: Data::new(model), hanging: None }
     }
 
     /// The model [`Self::replay`] uses for `traj`.
@@ -293,7 +322,67 @@ impl SwingReplay {
 
     /// The settling tail after the swinging motion `trajectory` (see [`SwingResult::settling`]),
     /// the settling time and the normalised grapple energy at the end of the motion.
+    ///
+    /// With the crane at rest only the grapple's subtree moves: the kinematics and the
+    /// RNEA forward pass of the bodies before it are computed once (on `tail_data`) and
+    /// kept, so every RK4 stage and energy evaluation costs the 2-DoF pendulum on a fixed
+    /// base ([`non_actuated_acceleration_on_fixed_base`], [`FixedCraneEnergy::normalized_on_fixed_base`]);
+    /// the same operations on the same values as the general dynamics, so the tail is that
+    /// of [`Self::settle_general`] bit for bit (unit test below).
     fn settle(
+        &mut self,
+        model: &Model,
+        trajectory: &Trajectory,
+    ) -> Result<(Trajectory, Option<f64>, f64), SwingError> {
+        // The settling tail: the crane at rest at the last sample.
+        let (q_end, qd_end) =
+            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
+        let mut qd_rest = qd_end;
+        for &i in &ACTUATED {
+            qd_rest[i] = 0.0;
+        }
+        let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
+        let final_energy = at_end.normalized;
+        // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
+        // (see the module docs), a crane at rest does not.
+        let dt = trajectory.dt;
+        let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
+        let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
+        let mut settle_time_s = None;
+        // Prime the fixed base: one full pass at the tail's (constant) actuated state.
+        let _ =
+            non_actuated_acceleration(model, &mut self.tail_data, &q_end, &qd_rest, &ActuatedVector::zeros());
+        let start_energy = energy.normalized_on_fixed_base(model, &mut self.tail_data, &q_end, &qd_rest);
+        if start_energy < self.settings.settle_energy {
+            settle_time_s = Some(0.0);
+        }
+        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
+        let mut y = passive_state(&q_end, &qd_rest);
+        for k in 1..=cap_steps {
+            if settle_time_s.is_some() {
+                break;
+            }
+            y = self.rk4_on_fixed_base(model, &rest, &y, dt);
+            if y.iter().any(|v| !v.is_finite()) {
+                return Err(SwingError::Diverged(trajectory.duration() + k as f64 * dt));
+            }
+            let (q, qd) = rest.at(0.0, &y);
+            tail_q.push(q);
+            tail_qd.push(qd);
+            if energy.normalized_on_fixed_base(model, &mut self.tail_data, &q, &qd)
+                < self.settings.settle_energy
+            {
+                settle_time_s = Some(k as f64 * dt);
+            }
+        }
+        let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
+        Ok((settling, settle_time_s, final_energy))
+    }
+
+    /// [`Self::settle`] by the general dynamics (full kinematics and RNEA at every RK4
+    /// stage, full CRBA for the energy): the reference the fast tail is held to.
+    #[cfg(test)]
+    fn settle_general(
         &mut self,
         model: &Model,
         trajectory: &Trajectory,
@@ -353,7 +442,7 @@ impl SwingReplay {
             return false;
         }
         let Ok((settling, _, _)) = self.settle(model, &trajectory) else { return false };
-        points_collision_free(model, checker, &mut self.data, &settling, tail_points(&settling))
+        self.tail_collision_free(model, checker, &settling)
     }
 
     /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
@@ -375,7 +464,37 @@ impl SwingReplay {
             return false;
         }
         let Ok((settling, _, _)) = self.settle(model, traj) else { return false };
-        points_collision_free(model, checker, &mut self.data, &settling, tail_points(&settling))
+        self.tail_collision_free(model, checker, &settling)
+    }
+
+    /// `points_collision_free(settling, tail_points(settling))`, the verdict of the
+    /// settling tail, exactly: at the first point (the motion's last configuration) every
+    /// crane body is checked; at the later ones the actuated joints are the same bits
+    /// (velocities and accelerations zero), so the bodies before the grapple's subtree
+    /// ([`first_non_actuated_body`]: their ancestors hold no passive joint) are where they
+    /// were at the first point, each of their pairs gives the same answer as there, and
+    /// only the crane bodies fixed to the grapple's subtree are checked, on the kinematics
+    /// of that subtree alone.
+    fn tail_collision_free(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        settling: &Trajectory,
+    ) -> bool {
+        let n = tail_points(settling).max(1);
+        let duration = settling.duration();
+        let time = |i: usize| if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        if !checker.collision_free(model, &mut self.data, &settling.sample(time(0)).0) {
+            return false;
+        }
+        let first = first_non_actuated_body(model).unwrap_or(0);
+        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        forward_kinematics(model, &mut self.tail_data, &settling.q[0]);
+        (1..n).all(|i| {
+            let q = settling.sample(time(i)).0;
+            forward_kinematics_from(model, &mut self.tail_data, &q, first);
+            checker.collision_free_bodies_after_fk(model, &self.tail_data, &q, &grapple)
+        })
     }
 
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
@@ -428,25 +547,42 @@ impl SwingReplay {
     /// RK4 over one interval of length `dt` in [`Self::substeps`] steps.
     fn rk4(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
         let n = self.substeps(dt);
-        let h = dt / n as f64;
-        let mut y = *y0;
         let data = &mut self.data;
-        let mut f = |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+        rk4_steps(n, y0, dt, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
             let (q, qd) = iv.at(tau, y);
             let a: NonActuatedVector = non_actuated_acceleration(model, data, &q, &qd, &iv.u);
             [y[2], y[3], a[0], a[1]]
-        };
-        let add = |y: &[f64; 4], k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|i| y[i] + s * k[i]);
-        for s in 0..n {
-            let tau = s as f64 * h;
-            let k1 = f(tau, &y);
-            let k2 = f(tau + 0.5 * h, &add(&y, &k1, 0.5 * h));
-            let k3 = f(tau + 0.5 * h, &add(&y, &k2, 0.5 * h));
-            let k4 = f(tau + h, &add(&y, &k3, h));
-            y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        }
-        y
+        })
     }
+
+    /// [`Self::rk4`] for the crane at rest (`iv` with zero actuated velocity and
+    /// acceleration) on the fixed base primed in `tail_data` ([`Self::settle`]): the same
+    /// stages, bit for bit.
+    fn rk4_on_fixed_base(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
+        let n = self.substeps(dt);
+        let data = &mut self.tail_data;
+        rk4_steps(n, y0, dt, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+            let (q, qd) = iv.at(tau, y);
+            let a: NonActuatedVector = non_actuated_acceleration_on_fixed_base(model, data, &q, &qd, &iv.u);
+            [y[2], y[3], a[0], a[1]]
+        })
+    }
+}
+
+/// Classic RK4 over `dt` in `n` equal steps of `y' = f(τ, y)`, `τ` from the interval's start.
+fn rk4_steps(n: usize, y0: &[f64; 4], dt: f64, mut f: impl FnMut(f64, &[f64; 4]) -> [f64; 4]) -> [f64; 4] {
+    let h = dt / n as f64;
+    let mut y = *y0;
+    let add = |y: &[f64; 4], k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|i| y[i] + s * k[i]);
+    for s in 0..n {
+        let tau = s as f64 * h;
+        let k1 = f(tau, &y);
+        let k2 = f(tau + 0.5 * h, &add(&y, &k1, 0.5 * h));
+        let k3 = f(tau + 0.5 * h, &add(&y, &k2, 0.5 * h));
+        let k4 = f(tau + h, &add(&y, &k3, h));
+        y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    y
 }
 
 /// Points checked on a settling tail: two per sample (the crane is at rest, only the
@@ -502,7 +638,90 @@ fn set_passive(q: &mut JointVector, qd: &mut JointVector, y: &[f64; 4]) {
 mod tests {
     use super::*;
     use crate::model::assemble;
+    use crate::scene::Scenario;
+    use rand::{Rng, SeedableRng};
     use std::f64::consts::PI;
+
+    /// One-sample trajectories: random actuated configurations (some with actuated
+    /// velocities, which the tail zeroes), the grapple deflected and swinging.
+    fn deflected_states(model: &Model, n: usize, seed: u64) -> Vec<Trajectory> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|k| {
+                let qa = model.limits.sample_actuated(&mut rng);
+                let eq = hanging_equilibrium(model, &qa);
+                let d5 = rng.random_range(-0.6..0.6);
+                let d6 = rng.random_range(-0.4..0.4);
+                let q = assemble(&qa, eq.q5 + d5, eq.q6 + d6);
+                let mut qd = JointVector::zeros();
+                qd[NON_ACTUATED[0]] = rng.random_range(-0.8..0.8);
+                qd[NON_ACTUATED[1]] = rng.random_range(-0.5..0.5);
+                if k % 2 == 1 {
+                    for &i in &ACTUATED {
+                        qd[i] = rng.random_range(-0.2..0.2);
+                    }
+                }
+                Trajectory { dt: SwingSettings::DEFAULT_MAX_SUBSTEP_S, q: vec![q], qd: vec![qd], u: None }
+            })
+            .collect()
+    }
+
+    /// The settling tail on the fixed base (kinematics and RNEA forward pass of the
+    /// crane's bodies kept, the grapple's subtree only per stage) is the general one bit
+    /// for bit: 10 s tails that never settle (threshold 0) and tails to the default
+    /// threshold, from deflected swinging states.
+    #[test]
+    fn fixed_base_tail_is_the_general_tail_bit_for_bit() {
+        let model = Model::default_crane();
+        for settings in [
+            SwingSettings { settle_energy: 0.0, settle_cap_s: 10.0, ..Default::default() },
+            SwingSettings { settle_cap_s: 30.0, ..Default::default() },
+        ] {
+            let mut fast = SwingReplay::with_settings(&model, settings);
+            let mut general = SwingReplay::with_settings(&model, settings);
+            for traj in deflected_states(&model, 12, 7) {
+                let a = fast.settle(&model, &traj).unwrap();
+                let b = general.settle_general(&model, &traj).unwrap();
+                assert_eq!(a, b, "fast tail = general tail");
+                if settings.settle_energy == 0.0 {
+                    assert_eq!(a.0.len(), 501, "a 10 s tail");
+                    let swing = a.0.q.iter().map(|q| (q[NON_ACTUATED[0]] - traj.q[0][NON_ACTUATED[0]]).abs());
+                    assert!(swing.fold(0.0, f64::max) > 0.1, "the grapple swings");
+                }
+            }
+        }
+    }
+
+    /// The tail's collision verdict (full check at the first point, the grapple's crane
+    /// bodies alone after it) is `points_collision_free` with every body, on tails near
+    /// the wall, the truck and the ground; both verdicts occur.
+    #[test]
+    fn tail_verdict_is_the_full_check() {
+        let model = Model::default_crane();
+        let settings = SwingSettings { settle_cap_s: 6.0, ..Default::default() };
+        let (mut free, mut colliding) = (0, 0);
+        for (k, scenario) in
+            [Scenario::wall(2.0), Scenario::none(), Scenario::wall(3.0)].into_iter().enumerate()
+        {
+            let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let mut replay = SwingReplay::with_settings(&model, settings);
+            for traj in deflected_states(&model, 40, 100 + k as u64) {
+                let (settling, _, _) = replay.settle(&model, &traj).unwrap();
+                let fast = replay.tail_collision_free(&model, &mut checker, &settling);
+                let full = points_collision_free(
+                    &model,
+                    &mut checker,
+                    &mut Data::new(&model),
+                    &settling,
+                    tail_points(&settling),
+                );
+                assert_eq!(fast, full);
+                free += usize::from(full);
+                colliding += usize::from(!full);
+            }
+        }
+        assert!(free > 5 && colliding > 5, "{free} free, {colliding} colliding");
+    }
 
     #[test]
     fn swing_angle_is_the_great_circle_distance() {

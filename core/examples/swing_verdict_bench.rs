@@ -1,0 +1,59 @@
+//! Cost of the swing-aware collision verdict (`SwingReplay::collision_free`) per plan, on
+//! VP-STO plans of the problems `hybrid_bench` draws.
+//!
+//! `cargo run --release -p craneplan --example swing_verdict_bench -- <none|wall|trees> <count> [seed] [reps]`
+//!
+//! Plans VP-STO on problem `k` (seeded as `hybrid_bench`), then times `reps` verdicts of each
+//! plan; prints the median and mean verdict time, the verdicts (a bit string, to compare two
+//! builds) and the replay's own verdict agreement.
+
+use craneplan::collision::CollisionChecker;
+use craneplan::eval::stats::median;
+use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+use craneplan::model::Model;
+use craneplan::planners::RunControl;
+use craneplan::planners::swing::SwingReplay;
+use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, Problem, plan};
+use web_time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
+    let count: usize = args.get(2).map_or(50, |s| s.parse().expect("count"));
+    let seed: u64 = args.get(3).map_or(424_242, |s| s.parse().expect("seed"));
+    let reps: usize = args.get(4).map_or(5, |s| s.parse().expect("reps"));
+    let model = Model::default_crane();
+    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
+    spec.per_layout = 10;
+    let none = RunControl::default();
+    let mut replay = SwingReplay::new(&model);
+    let (mut times, mut verdicts, mut agree) = (Vec::new(), String::new(), 0);
+    for k in 0..count {
+        let Some(sampled) = spec.problem(&model, k) else { continue };
+        let Ok(problem) = Problem::new(&model, sampled.scenario, None, sampled.goal) else { continue };
+        let settings = PlannerSettings::seeded(spec.expert_seed(k));
+        let Ok(o) = plan(&model, Planner::Vpsto, &problem, &settings, NetworkChoice::Shipped, &none) else {
+            continue;
+        };
+        let mut checker = CollisionChecker::new(&model, &problem.scenario.scene());
+        let traj = &o.trajectory;
+        let t = Instant::now();
+        let mut v = false;
+        for _ in 0..reps {
+            v = std::hint::black_box(replay.collision_free(&model, &mut checker, traj));
+        }
+        times.push(t.elapsed().as_secs_f64() / reps as f64);
+        verdicts.push(if v { '1' } else { '0' });
+        let full = replay
+            .replay(&model, &mut checker, traj, &problem.goal_qa)
+            .is_ok_and(|r| r.report.collision_free);
+        agree += usize::from(full == v);
+    }
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    println!(
+        "{} plans: verdict median {:.3} ms, mean {:.3} ms; verdicts {verdicts}; replay agrees on {agree}",
+        times.len(),
+        1e3 * median(&times).unwrap_or(f64::NAN),
+        1e3 * mean
+    );
+}
