@@ -13,6 +13,7 @@ use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::model::Model;
 use craneplan::planners::RunControl;
 use craneplan::planners::swing::SwingReplay;
+use craneplan::planners::validation::collision_free_dense;
 use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, Problem, plan};
 use web_time::Instant;
 
@@ -28,6 +29,7 @@ fn main() {
     let none = RunControl::default();
     let mut replay = SwingReplay::new(&model);
     let (mut times, mut verdicts, mut agree) = (Vec::new(), String::new(), 0);
+    let (mut swing_t, mut dense_t, mut tail_t) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..count {
         let Some(sampled) = spec.problem(&model, k) else { continue };
         let Ok(problem) = Problem::new(&model, sampled.scenario, None, sampled.goal) else { continue };
@@ -43,6 +45,17 @@ fn main() {
             v = std::hint::black_box(replay.collision_free(&model, &mut checker, traj));
         }
         times.push(t.elapsed().as_secs_f64() / reps as f64);
+        let t = Instant::now();
+        let swung = replay.swing(&model, traj).unwrap();
+        swing_t.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let dense_free = collision_free_dense(&model, &mut checker, &swung);
+        dense_t.push(t.elapsed().as_secs_f64());
+        tail_t.push(if dense_free {
+            times.last().unwrap() - swing_t.last().unwrap() - dense_t.last().unwrap()
+        } else {
+            0.0
+        });
         verdicts.push(if v { '1' } else { '0' });
         let full = replay
             .replay(&model, &mut checker, traj, &problem.goal_qa)
@@ -55,5 +68,12 @@ fn main() {
         times.len(),
         1e3 * median(&times).unwrap_or(f64::NAN),
         1e3 * mean
+    );
+    let avg = |v: &[f64]| 1e3 * v.iter().sum::<f64>() / v.len().max(1) as f64;
+    println!(
+        "  means: swinging motion {:.3} ms, its dense check {:.3} ms, settling tail (verdict − both; 0 when the motion collides) {:.3} ms",
+        avg(&swing_t),
+        avg(&dense_t),
+        avg(&tail_t)
     );
 }
