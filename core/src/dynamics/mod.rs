@@ -49,16 +49,14 @@ mod rnea;
 mod tangent;
 mod underactuated;
 
-pub use crba::{
-    crba, crba_after_fk, mass_matrix_and_bias, non_actuated_block_after_fk, non_actuated_rows_after_fk,
-};
+pub use crba::{crba, crba_after_fk, mass_matrix_and_bias, non_actuated_rows_after_fk};
 pub use energy::{GrappleEnergy, grapple_energy};
 pub use rnea::{bias, gravity, rnea};
 pub use tangent::{StateJacobian, StateTangents, non_actuated_jacobian_after_fk};
 pub use underactuated::{
     NNA, NX, NonActuatedVector, State, continuous_acceleration, friction, integrate, join_state,
-    non_actuated_acceleration, non_actuated_acceleration_on_fixed_base, non_actuated_after_fk, split_state,
-    state_at_rest, step,
+    non_actuated_acceleration, non_actuated_acceleration_on_fixed_base, non_actuated_after_fk,
+    non_actuated_on_fixed_base_and_mass, split_state, state_at_rest, step,
 };
 
 use crate::model::{Body, JointKind, Model};

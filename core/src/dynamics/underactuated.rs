@@ -7,7 +7,7 @@ use super::rnea::rnea_after_fk_split;
 use crate::kinematics::{forward_kinematics, forward_kinematics_from};
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Model, NON_ACTUATED, NQ};
 use crate::spatial::{Real, real};
-use nalgebra::SVector;
+use nalgebra::{Matrix2, SVector};
 
 /// Number of non-actuated joints (q5, q6).
 pub const NNA: usize = NON_ACTUATED.len();
@@ -76,7 +76,7 @@ pub fn non_actuated_after_fk<T: Real>(
     qd: &JointVector<T>,
     u: &ActuatedVector<T>,
 ) -> NonActuatedVector<T> {
-    non_actuated_after_fk_split(model, data, qd, u, 0)
+    non_actuated_after_fk_split(model, data, qd, u, 0).0
 }
 
 /// [`non_actuated_acceleration`] for a configuration whose actuated joints, their rates
@@ -93,6 +93,19 @@ pub fn non_actuated_acceleration_on_fixed_base<T: Real>(
     qd: &JointVector<T>,
     u: &ActuatedVector<T>,
 ) -> NonActuatedVector<T> {
+    non_actuated_on_fixed_base_and_mass(model, data, q, qd, u).0
+}
+
+/// [`non_actuated_acceleration_on_fixed_base`] and the block `D_na` of the mass matrix
+/// it solved with (rows and columns q5, q6; bit for bit those of [`crba`](super::crba)),
+/// the placements of `q` left in `data`: the grapple's energy at the same state for free.
+pub fn non_actuated_on_fixed_base_and_mass<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    q: &JointVector<T>,
+    qd: &JointVector<T>,
+    u: &ActuatedVector<T>,
+) -> (NonActuatedVector<T>, Matrix2<T>) {
     let first = first_non_actuated_body(model).unwrap_or(0);
     forward_kinematics_from(model, data, q, first);
     non_actuated_after_fk_split(model, data, qd, u, first)
@@ -105,7 +118,7 @@ fn non_actuated_after_fk_split<T: Real>(
     qd: &JointVector<T>,
     u: &ActuatedVector<T>,
     forward_from: usize,
-) -> NonActuatedVector<T> {
+) -> (NonActuatedVector<T>, Matrix2<T>) {
     let qdd = with_actuated(u, &NonActuatedVector::zeros());
     // Only the grapple's subtree loads q5 and q6: net forces of the other bodies are not needed.
     let first = first_non_actuated_body(model).unwrap_or(0);
@@ -118,7 +131,7 @@ fn non_actuated_after_fk_split<T: Real>(
     // its determinant is positive.
     let (a, b, c, e) = (d[(0, 0)], d[(0, 1)], d[(1, 0)], d[(1, 1)]);
     let det = a * e - b * c;
-    NonActuatedVector::new(-(e * r0 - b * r1) / det, -(a * r1 - c * r0) / det)
+    (NonActuatedVector::new(-(e * r0 - b * r1) / det, -(a * r1 - c * r0) / det), d)
 }
 
 /// Full joint acceleration `q̈` (natural order; rad/s², m/s²) with `q̈_a = u` and `q̈_na` from

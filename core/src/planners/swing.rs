@@ -49,13 +49,13 @@ use crate::collision::CollisionChecker;
 use crate::dynamics::crba;
 use crate::dynamics::{
     GrappleEnergy, NonActuatedVector, State, first_non_actuated_body, grapple_energy, join_state,
-    non_actuated_acceleration, non_actuated_acceleration_on_fixed_base, non_actuated_block_after_fk,
+    non_actuated_acceleration, non_actuated_acceleration_on_fixed_base, non_actuated_on_fixed_base_and_mass,
     split_state, step,
 };
 use crate::kinematics::{forward_kinematics, forward_kinematics_from, hanging_equilibrium, potential_energy};
 use crate::model::{ACTUATED, ActuatedVector, Data, JointVector, Limits, Model, NON_ACTUATED, actuated_part};
 use crate::trajectory::HangingOffset;
-use nalgebra::Vector3;
+use nalgebra::{Matrix2, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
 /// Which dynamics the passive joints follow in the replay.
@@ -202,19 +202,11 @@ impl FixedCraneEnergy {
         (kinetic + potential) / self.reference
     }
 
-    /// [`Self::normalized`] bit for bit, on a `data` whose placements of the bodies before
-    /// the grapple's subtree are those of `q` (the crane at rest): the kinematics of the
-    /// grapple's bodies and the `D_na` block of the mass matrix only (the full CRBA's
-    /// entries there, same operations in the same order).
-    fn normalized_on_fixed_base(
-        &self,
-        model: &Model,
-        data: &mut Data,
-        q: &JointVector,
-        qd: &JointVector,
-    ) -> f64 {
-        forward_kinematics_from(model, data, q, first_non_actuated_body(model).unwrap_or(0));
-        let d = non_actuated_block_after_fk(model, data);
+    /// [`Self::normalized`] bit for bit from the placements in `data` and the `D_na` block
+    /// `d` of the same configuration (the full CRBA's entries there, same operations in
+    /// the same order): with the crane at rest both come from the first RK4 stage at that
+    /// state ([`non_actuated_on_fixed_base_and_mass`]).
+    fn normalized_with_block(&self, model: &Model, data: &Data, d: &Matrix2<f64>, qd: &JointVector) -> f64 {
         let [i5, i6] = NON_ACTUATED;
         let (w5, w6) = (qd[i5], qd[i6]);
         let kinetic = 0.5 * (d[(0, 0)] * w5 * w5 + 2.0 * d[(0, 1)] * w5 * w6 + d[(1, 1)] * w6 * w6);
@@ -352,26 +344,28 @@ impl SwingReplay {
         // Prime the fixed base: one full pass at the tail's (constant) actuated state.
         let _ =
             non_actuated_acceleration(model, &mut self.tail_data, &q_end, &qd_rest, &ActuatedVector::zeros());
-        let start_energy = energy.normalized_on_fixed_base(model, &mut self.tail_data, &q_end, &qd_rest);
+        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
+        let mut y = passive_state(&q_end, &qd_rest);
+        // The energy at a sample shares the kinematics and `D_na` of the first RK4 stage
+        // from it (same configuration and rates).
+        let (mut k1, start_energy) = self.stage_and_energy(model, &energy, &rest, &y);
         if start_energy < self.settings.settle_energy {
             settle_time_s = Some(0.0);
         }
-        let rest = Interval { q: q_end, qd: qd_rest, u: ActuatedVector::zeros() };
-        let mut y = passive_state(&q_end, &qd_rest);
         for k in 1..=cap_steps {
             if settle_time_s.is_some() {
                 break;
             }
-            y = self.rk4_on_fixed_base(model, &rest, &y, dt);
+            y = self.rk4_on_fixed_base(model, &rest, &y, &k1, dt);
             if y.iter().any(|v| !v.is_finite()) {
                 return Err(SwingError::Diverged(trajectory.duration() + k as f64 * dt));
             }
             let (q, qd) = rest.at(0.0, &y);
             tail_q.push(q);
             tail_qd.push(qd);
-            if energy.normalized_on_fixed_base(model, &mut self.tail_data, &q, &qd)
-                < self.settings.settle_energy
-            {
+            let e;
+            (k1, e) = self.stage_and_energy(model, &energy, &rest, &y);
+            if e < self.settings.settle_energy {
                 settle_time_s = Some(k as f64 * dt);
             }
         }
@@ -548,7 +542,7 @@ impl SwingReplay {
     fn rk4(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
         let n = self.substeps(dt);
         let data = &mut self.data;
-        rk4_steps(n, y0, dt, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+        rk4_steps(n, y0, dt, None, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
             let (q, qd) = iv.at(tau, y);
             let a: NonActuatedVector = non_actuated_acceleration(model, data, &q, &qd, &iv.u);
             [y[2], y[3], a[0], a[1]]
@@ -556,27 +550,59 @@ impl SwingReplay {
     }
 
     /// [`Self::rk4`] for the crane at rest (`iv` with zero actuated velocity and
-    /// acceleration) on the fixed base primed in `tail_data` ([`Self::settle`]): the same
-    /// stages, bit for bit.
-    fn rk4_on_fixed_base(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
+    /// acceleration) on the fixed base primed in `tail_data` ([`Self::settle`]), with the
+    /// first stage `k1` at `y0` given ([`Self::stage_and_energy`]): the same stages, bit
+    /// for bit.
+    fn rk4_on_fixed_base(
+        &mut self,
+        model: &Model,
+        iv: &Interval,
+        y0: &[f64; 4],
+        k1: &[f64; 4],
+        dt: f64,
+    ) -> [f64; 4] {
         let n = self.substeps(dt);
         let data = &mut self.tail_data;
-        rk4_steps(n, y0, dt, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+        rk4_steps(n, y0, dt, Some(k1), |tau: f64, y: &[f64; 4]| -> [f64; 4] {
             let (q, qd) = iv.at(tau, y);
             let a: NonActuatedVector = non_actuated_acceleration_on_fixed_base(model, data, &q, &qd, &iv.u);
             [y[2], y[3], a[0], a[1]]
         })
     }
+
+    /// The RK4 right-hand side at `y` (crane at rest, fixed base) and the normalised
+    /// energy there, from one pass over the grapple's subtree.
+    fn stage_and_energy(
+        &mut self,
+        model: &Model,
+        energy: &FixedCraneEnergy,
+        iv: &Interval,
+        y: &[f64; 4],
+    ) -> ([f64; 4], f64) {
+        let (q, qd) = iv.at(0.0, y);
+        let (a, d) = non_actuated_on_fixed_base_and_mass(model, &mut self.tail_data, &q, &qd, &iv.u);
+        ([y[2], y[3], a[0], a[1]], energy.normalized_with_block(model, &self.tail_data, &d, &qd))
+    }
 }
 
-/// Classic RK4 over `dt` in `n` equal steps of `y' = f(τ, y)`, `τ` from the interval's start.
-fn rk4_steps(n: usize, y0: &[f64; 4], dt: f64, mut f: impl FnMut(f64, &[f64; 4]) -> [f64; 4]) -> [f64; 4] {
+/// Classic RK4 over `dt` in `n` equal steps of `y' = f(τ, y)`, `τ` from the interval's
+/// start; `first_k1`: `f(0, y0)` if already known.
+fn rk4_steps(
+    n: usize,
+    y0: &[f64; 4],
+    dt: f64,
+    first_k1: Option<&[f64; 4]>,
+    mut f: impl FnMut(f64, &[f64; 4]) -> [f64; 4],
+) -> [f64; 4] {
     let h = dt / n as f64;
     let mut y = *y0;
     let add = |y: &[f64; 4], k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|i| y[i] + s * k[i]);
     for s in 0..n {
         let tau = s as f64 * h;
-        let k1 = f(tau, &y);
+        let k1 = match first_k1 {
+            Some(k1) if s == 0 => *k1,
+            _ => f(tau, &y),
+        };
         let k2 = f(tau + 0.5 * h, &add(&y, &k1, 0.5 * h));
         let k3 = f(tau + 0.5 * h, &add(&y, &k2, 0.5 * h));
         let k4 = f(tau + h, &add(&y, &k3, h));
