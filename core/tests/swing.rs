@@ -376,3 +376,52 @@ fn discrete_model_amplifies_a_free_swing() {
     let t = r.report.settle_time_s.expect("settles within the cap");
     assert!((t / predicted - 1.0).abs() < 0.1, "settling {t} s vs {predicted} s");
 }
+
+/// The swing-aware verdict (`SwingReplay::collision_free`: the settling tail on the fixed
+/// base, the grapple's bodies alone after the tail's first point) is the full replay's
+/// (`replay(..).report.collision_free`: the general dense checks with signed distances of
+/// every crane body) on 60 VP-STO plans in the three scenario kinds, with one replay
+/// reused for all plans as the planners do; plans that collide only while swinging occur.
+#[test]
+fn swing_verdict_is_the_full_replay_on_vpsto_plans() {
+    use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+    use craneplan::planners::RunControl;
+    use craneplan::planners::validation::validate;
+    use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, Problem};
+    let model = Model::default_crane();
+    let none = RunControl::default();
+    let mut replay = SwingReplay::new(&model);
+    let (mut plans, mut free, mut swing_only) = (0, 0, 0);
+    for kind in [ScenarioKind::Wall, ScenarioKind::Trees, ScenarioKind::None] {
+        let mut spec = DatasetSpec::new(kind, Expert::Vpsto, 20, 2024);
+        spec.per_layout = 10;
+        for k in 0..20 {
+            let Some(s) = spec.problem(&model, k) else { continue };
+            let Ok(p) = Problem::new(&model, s.scenario, None, s.goal) else { continue };
+            let mut settings = PlannerSettings::seeded(spec.expert_seed(k));
+            settings.vpsto.max_iterations = 40;
+            let Ok(o) = craneplan::planning::plan(
+                &model,
+                Planner::Vpsto,
+                &p,
+                &settings,
+                NetworkChoice::Shipped,
+                &none,
+            ) else {
+                continue;
+            };
+            let mut checker = CollisionChecker::new(&model, &p.scenario.scene());
+            let t = &o.trajectory;
+            let full = SwingReplay::new(&model)
+                .replay(&model, &mut checker, t, &p.goal_qa)
+                .is_ok_and(|r| r.report.collision_free);
+            assert_eq!(replay.collision_free(&model, &mut checker, t), full, "{kind:?} problem {k}");
+            plans += 1;
+            free += usize::from(full);
+            swing_only += usize::from(!full && validate(&model, &mut checker, t, &p.goal_qa).collision_free);
+        }
+    }
+    println!("{plans} plans: {free} swing-free, {swing_only} colliding only swinging");
+    assert!(plans >= 50, "{plans} plans");
+    assert!(free > 0 && swing_only > 0, "{free} free, {swing_only} colliding only swinging");
+}
