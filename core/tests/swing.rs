@@ -390,7 +390,7 @@ fn swing_verdict_is_the_full_replay_on_vpsto_plans() {
     use craneplan::planning::{NetworkChoice, Planner, PlannerSettings, Problem};
     let model = Model::default_crane();
     let none = RunControl::default();
-    let mut replay = SwingReplay::new(&model);
+    let (mut replay, mut reference) = (SwingReplay::new(&model), SwingReplay::new(&model));
     let (mut plans, mut free, mut swing_only) = (0, 0, 0);
     for kind in [ScenarioKind::Wall, ScenarioKind::Trees, ScenarioKind::None] {
         let mut spec = DatasetSpec::new(kind, Expert::Vpsto, 20, 2024);
@@ -412,9 +412,8 @@ fn swing_verdict_is_the_full_replay_on_vpsto_plans() {
             };
             let mut checker = CollisionChecker::new(&model, &p.scenario.scene());
             let t = &o.trajectory;
-            let full = SwingReplay::new(&model)
-                .replay(&model, &mut checker, t, &p.goal_qa)
-                .is_ok_and(|r| r.report.collision_free);
+            let full =
+                reference.replay(&model, &mut checker, t, &p.goal_qa).is_ok_and(|r| r.report.collision_free);
             assert_eq!(replay.collision_free(&model, &mut checker, t), full, "{kind:?} problem {k}");
             plans += 1;
             free += usize::from(full);
