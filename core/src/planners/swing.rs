@@ -28,6 +28,11 @@
 //! the crane at rest the grapple energy can only fall (friction), so the first time below
 //! the threshold is the settling time. Motion and settling tail are both checked densely
 //! for collisions with [`dense_clearance`]; the motion also gets the full [`validate`].
+//! With the crane at rest only the grapple's subtree moves: the tail is integrated on a
+//! fixed base (the other bodies' kinematics and RNEA terms computed once, bit for bit the
+//! general dynamics), and the verdict [`SwingReplay::collision_free`] checks the tail's
+//! later points with the grapple's crane bodies alone (the others are where they were at
+//! its first point, which is checked in full).
 //!
 //! **Swing angle.** The angle from plumb of the grapple axis (DH frame 8's z-axis, which
 //! points straight down at `q5 = π/2 − q2 − q3`, `q6 = π/2`) with deviations
@@ -687,7 +692,9 @@ mod tests {
                         qd[i] = rng.random_range(-0.2..0.2);
                     }
                 }
-                Trajectory { dt: SwingSettings::DEFAULT_MAX_SUBSTEP_S, q: vec![q], qd: vec![qd], u: None }
+                // Every third at Ts = 0.1 s (an MPC plan's tail: 5 RK4 steps per sample).
+                let dt = if k % 3 == 2 { model.sampling_time } else { SwingSettings::DEFAULT_MAX_SUBSTEP_S };
+                Trajectory { dt, q: vec![q], qd: vec![qd], u: None }
             })
             .collect()
     }
@@ -710,7 +717,7 @@ mod tests {
                 let b = general.settle_general(&model, &traj).unwrap();
                 assert_eq!(a, b, "fast tail = general tail");
                 if settings.settle_energy == 0.0 {
-                    assert_eq!(a.0.len(), 501, "a 10 s tail");
+                    assert_eq!(a.0.duration().round(), 10.0, "a 10 s tail");
                     let swing = a.0.q.iter().map(|q| (q[NON_ACTUATED[0]] - traj.q[0][NON_ACTUATED[0]]).abs());
                     assert!(swing.fold(0.0, f64::max) > 0.1, "the grapple swings");
                 }
