@@ -83,8 +83,9 @@ pub fn non_actuated_after_fk<T: Real>(
 /// and `u` are those of an earlier [`non_actuated_acceleration`] on `data` (only q5, q6
 /// and their rates differ: a crane at rest, or held on a fixed actuated motion at one
 /// instant, with its grapple swinging): the placements, velocities and accelerations of
-/// the bodies before the grapple's subtree ([`first_non_actuated_body`]) are kept from
-/// that call, the rest is computed as there. Bit for bit [`non_actuated_acceleration`];
+/// the bodies before the grapple's subtree (the first body moved by q5 or q6 and all
+/// after it) are kept from that call, the rest is computed as there. Bit for bit
+/// [`non_actuated_acceleration`];
 /// the 2-DoF pendulum on a fixed base, at the cost of the grapple's bodies only.
 pub fn non_actuated_acceleration_on_fixed_base<T: Real>(
     model: &Model,
