@@ -351,7 +351,7 @@ impl CollisionChecker {
     /// Touching counts as a collision. Runs forward kinematics into `data`.
     pub fn collision_free(&mut self, model: &Model, data: &mut Data, q: &JointVector) -> bool {
         self.update_bounds(model, data, q);
-        self.collision_free_lazy()
+        self.collision_free_lazy(None)
     }
 
     /// The crane bodies (indices into [`Self::crane_bodies`]) fixed to one of the model's
@@ -377,33 +377,22 @@ impl CollisionChecker {
         for &b in bodies {
             self.update_body(model, data, q, b);
         }
-        for i in 0..self.pairs.len() {
-            let (b, o) = self.pairs[i];
-            if !bodies.contains(&b) {
-                continue;
-            }
-            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
-            if !aabb_overlap(&state.aabb_min, &state.aabb_max, &obs.aabb_min, &obs.aabb_max) {
-                continue;
-            }
-            self.ensure_iso(b);
-            let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
-            if convex::intersects(&state.iso, &state.shape, &obs.iso, &obs.shape, &mut self.scratch.simplex) {
-                return false;
-            }
-        }
-        true
+        self.collision_free_lazy(Some(bodies))
     }
 
     /// [`Self::collision_free`] for the placements of the last [`Self::update`].
     pub fn collision_free_at_update(&mut self) -> bool {
-        self.collision_free_lazy()
+        self.collision_free_lazy(None)
     }
 
-    /// [`Self::collision_free_at_update`], making the isometries a pair test needs.
-    fn collision_free_lazy(&mut self) -> bool {
+    /// [`Self::collision_free_at_update`] over the pairs of `bodies` (all with `None`),
+    /// making the isometries a pair test needs.
+    fn collision_free_lazy(&mut self, bodies: Option<&[usize]>) -> bool {
         for i in 0..self.pairs.len() {
             let (b, o) = self.pairs[i];
+            if bodies.is_some_and(|bs| !bs.contains(&b)) {
+                continue;
+            }
             let (state, obs) = (&self.states[b], &self.obstacle_geom[o]);
             // World AABBs: tight for the axis-aligned truck boxes and the ground, so most
             // pairs end here.
