@@ -331,13 +331,7 @@ impl SwingReplay {
         model: &Model,
         trajectory: &Trajectory,
     ) -> Result<(Trajectory, Option<f64>, f64), SwingError> {
-        // The settling tail: the crane at rest at the last sample.
-        let (q_end, qd_end) =
-            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
-        let mut qd_rest = qd_end;
-        for &i in &ACTUATED {
-            qd_rest[i] = 0.0;
-        }
+        let (q_end, qd_end, qd_rest) = rest_at_end(trajectory);
         let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
         let final_energy = at_end.normalized;
         // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
@@ -386,13 +380,7 @@ impl SwingReplay {
         model: &Model,
         trajectory: &Trajectory,
     ) -> Result<(Trajectory, Option<f64>, f64), SwingError> {
-        // The settling tail: the crane at rest at the last sample.
-        let (q_end, qd_end) =
-            (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
-        let mut qd_rest = qd_end;
-        for &i in &ACTUATED {
-            qd_rest[i] = 0.0;
-        }
+        let (q_end, qd_end, qd_rest) = rest_at_end(trajectory);
         let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
         let final_energy = at_end.normalized;
         // Continuous time whatever the motion's model: (4.10) at Ts amplifies a free swing
@@ -614,6 +602,18 @@ fn rk4_steps(
         y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
     }
     y
+}
+
+/// The settling tail's start: the last sample's configuration and rates, and those rates
+/// with the actuated joints at rest (the crane stopped at its last sample).
+fn rest_at_end(trajectory: &Trajectory) -> (JointVector, JointVector, JointVector) {
+    let (q_end, qd_end) =
+        (*trajectory.q.last().expect("not empty"), *trajectory.qd.last().expect("not empty"));
+    let mut qd_rest = qd_end;
+    for &i in &ACTUATED {
+        qd_rest[i] = 0.0;
+    }
+    (q_end, qd_end, qd_rest)
 }
 
 /// Points checked on a settling tail: two per sample (the crane is at rest, only the
