@@ -23,8 +23,9 @@
 # finished cells, and a trained net or a finished report is not redone. Re-running the
 # command after a kill picks up where it stopped. Environment: CRANEPLAN (the binary;
 # default: target/release/craneplan, built if missing), DATA (data root, default data),
-# SPLIT (`train --split` of every training: default rows, the split the shipped nets and
-# the figures in docs/ were made with; auto holds out whole trajectories / tree layouts).
+# SPLIT (`train --split` of every training: default rows for --size shipped and quick, the
+# split the shipped-size nets and their figures in docs/ were made with; auto for --size
+# thesis: whole trajectories / tree layouts held out).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -59,7 +60,7 @@ run() {
     echo "+ craneplan $*"
     "$bin" "$@"
 }
-split=(--split "${SPLIT:-rows}")
+split=(--split "${SPLIT:-$([ "$size" = thesis ] && echo auto || echo rows)}")
 
 # Sizes: training trajectories per expert, test problems, goals per tree layout, epochs.
 epochs=() grid_small=""
@@ -110,9 +111,12 @@ if want data; then
 fi
 
 # The thesis' chosen nets: via-point 1×128 / 2×128 / 5×128, control 3×128 (none) and 3×128
-# (wall; the thesis chose 3×512, our sweep finds 3×128 as good).
+# (wall; the thesis chose 3×512, our sweep finds 3×128 as good). At the thesis' data size
+# the none via-point net is 1×512: the best cell of the t44 sweep on the tuning set, also
+# over seeds 1–3 (docs/REPRODUCTION.md "The none nets at the thesis' data size").
 case "$scenario" in
-none) vp_arch=(1 128) vp_epochs=(--epochs 25) ;;
+none) vp_arch=(1 128) vp_epochs=(--epochs 25)
+    [ "$size" = thesis ] && vp_arch=(1 512) ;;
 wall) vp_arch=(2 128) vp_epochs=(--epochs 50) ;;
 trees) vp_arch=(5 128) vp_epochs=(--epochs 50) ;;
 esac
