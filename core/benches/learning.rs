@@ -41,6 +41,7 @@ fn network(arch: Architecture) -> Network {
 fn inference(c: &mut Criterion) {
     let nets = [
         ("via-point 1x128", Architecture { inputs: 10, outputs: 40, layers: 1, width: 128 }),
+        ("via-point 1x512", Architecture { inputs: 10, outputs: 40, layers: 1, width: 512 }),
         ("via-point 2x128", Architecture { inputs: 11, outputs: 40, layers: 2, width: 128 }),
         ("via-point 5x128", Architecture { inputs: 14, outputs: 40, layers: 5, width: 128 }),
         ("control 3x128", Architecture { inputs: 21, outputs: 5, layers: 3, width: 128 }),
