@@ -19,7 +19,6 @@
 // line in the dispatched kernel), and `!(a > b)` is meant: a NaN counts as near.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
-use super::axis_line::AxisLine;
 use super::bound::MARGIN;
 use super::{CollisionChecker, LocalShape};
 use crate::model::{Data, JointKind, JointVector, Model, NQ};
@@ -114,16 +113,7 @@ struct ChainBody {
 struct Cluster {
     lo: [f64; 3],
     hi: [f64; 3],
-    members: Vec<Member>,
-}
-
-/// One obstacle of a cluster: its bounding box and, for a cylinder, its axis line
-/// ([`AxisLine`]: a crane cylinder near the box may still be certified far by its axis).
-#[derive(Clone, Debug)]
-struct Member {
-    lo: [f64; 3],
-    hi: [f64; 3],
-    line: Option<AxisLine>,
+    members: Vec<([f64; 3], [f64; 3])>,
 }
 
 /// One crane body: its model body, its shape in that body's frame (frame placement folded
@@ -211,11 +201,7 @@ impl CollisionChecker {
                 };
                 let boxes = self.pairs.iter().filter(|&&(pb, _)| pb == b).map(|&(_, o)| {
                     let g = &self.obstacle_geom[o];
-                    Member {
-                        lo: [g.aabb_min.x, g.aabb_min.y, g.aabb_min.z],
-                        hi: [g.aabb_max.x, g.aabb_max.y, g.aabb_max.z],
-                        line: g.axis.as_ref().and_then(|(a, b, r)| AxisLine::new(a, b, *r)),
-                    }
+                    ([g.aabb_min.x, g.aabb_min.y, g.aabb_min.z], [g.aabb_max.x, g.aabb_max.y, g.aabb_max.z])
                 });
                 FilterBody { body: body.body, shape, clusters: clusters(boxes) }
             })
@@ -344,10 +330,9 @@ fn separated(
 
 /// Obstacle boxes grouped greedily: a box joins the first cluster whose union box is
 /// within [`CLUSTER_GAP`] of it; unbounded boxes (a half-space) stay alone.
-fn clusters(boxes: impl Iterator<Item = Member>) -> Vec<Cluster> {
+fn clusters(boxes: impl Iterator<Item = ([f64; 3], [f64; 3])>) -> Vec<Cluster> {
     let mut out: Vec<Cluster> = Vec::new();
-    for member in boxes {
-        let (lo, hi) = (member.lo, member.hi);
+    for (lo, hi) in boxes {
         let finite = lo.iter().chain(&hi).all(|v| v.is_finite());
         let near =
             |c: &Cluster| (0..3).all(|k| lo[k] <= c.hi[k] + CLUSTER_GAP && c.lo[k] <= hi[k] + CLUSTER_GAP);
@@ -357,9 +342,9 @@ fn clusters(boxes: impl Iterator<Item = Member>) -> Vec<Cluster> {
                     c.lo[k] = c.lo[k].min(lo[k]);
                     c.hi[k] = c.hi[k].max(hi[k]);
                 }
-                c.members.push(member);
+                c.members.push((lo, hi));
             }
-            None => out.push(Cluster { lo, hi, members: vec![member] }),
+            None => out.push(Cluster { lo, hi, members: vec![(lo, hi)] }),
         }
     }
     out
@@ -444,11 +429,10 @@ impl LaneFilter {
         let mut marks = [0u64; LANES];
         let mut lo = [[0.0; LANES]; 3];
         let mut hi = [[0.0; LANES]; 3];
-        let mut place = Placement::ZERO;
         for (bi, body) in self.bodies.iter().enumerate() {
             match body.body {
-                Some(i) => body_box(&world[i], &body.shape, &q[super::Q4], &mut lo, &mut hi, &mut place),
-                None => body_box(&IDENTITY, &body.shape, &q[super::Q4], &mut lo, &mut hi, &mut place),
+                Some(i) => body_box(&world[i], &body.shape, &q[super::Q4], &mut lo, &mut hi),
+                None => body_box(&IDENTITY, &body.shape, &q[super::Q4], &mut lo, &mut hi),
             }
             // 1 for a lane with a near pair (or a NaN gap), else 0.
             let mut near = [0u64; LANES];
@@ -463,32 +447,10 @@ impl LaneFilter {
                         continue;
                     }
                 }
-                for member in &cluster.members {
-                    let g2 = gap2(&lo, &hi, &member.lo, &member.hi);
-                    let Some(line) = &member.line else {
-                        for m in 0..LANES {
-                            near[m] |= u64::from(!(g2[m] > far2));
-                        }
-                        continue;
-                    };
-                    // An obstacle cylinder whose box is close: its axis line may still
-                    // certify the pair far.
-                    let mut close = [0u64; LANES];
-                    let mut any = 0u64;
+                for (omin, omax) in &cluster.members {
+                    let g2 = gap2(&lo, &hi, omin, omax);
                     for m in 0..LANES {
-                        close[m] = u64::from(!(g2[m] > far2));
-                        any |= close[m];
-                    }
-                    if any != 0 {
-                        let far = match &body.shape {
-                            FilterShape::Cylinder { radius, .. } => {
-                                line.far_from_segment(&place.ends[0], &place.ends[1], reach + radius)
-                            }
-                            FilterShape::Box { half, .. } => line.far_from_box(&place.centre, &place.axes, half, reach),
-                        };
-                        for m in 0..LANES {
-                            near[m] |= close[m] & (far[m] ^ 1);
-                        }
+                        near[m] |= u64::from(!(g2[m] > far2));
                     }
                 }
                 let mut every = 1u64;
@@ -642,26 +604,10 @@ fn apply(w: &Pose, p: &[f64; 3], translate: bool, out: &mut [L; 3]) {
     }
 }
 
-/// A crane body's placement in lanes beyond its bounding box, for the axis-line
-/// certificates ([`AxisLine`]): a cylinder's axis ends, a box's centre and world axes.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Placement {
-    /// Cylinder: axis start and end (left as they were for a box).
-    pub(crate) ends: [[L; 3]; 2],
-    /// Box: centre and the world directions of its local axes (left for a cylinder).
-    pub(crate) centre: [L; 3],
-    pub(crate) axes: [[L; 3]; 3],
-}
-
-impl Placement {
-    pub(crate) const ZERO: Placement =
-        Placement { ends: [[[0.0; LANES]; 3]; 2], centre: [[0.0; LANES]; 3], axes: [[[0.0; LANES]; 3]; 3] };
-}
-
 /// World bounding box (`lo`, `hi` per axis) of a crane body with body pose `w` (the
-/// formulas of `CollisionChecker::update_body`), and its [`Placement`].
+/// formulas of `CollisionChecker::update_body`).
 #[inline(always)]
-fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L; 3], place: &mut Placement) {
+fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L; 3]) {
     match shape {
         FilterShape::Box { center, rot, half } => {
             let mut c = [[0.0; LANES]; 3];
@@ -673,14 +619,12 @@ fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L;
                         let r = w.r[row][m] * rot[3 * col]
                             + w.r[3 + row][m] * rot[3 * col + 1]
                             + w.r[6 + row][m] * rot[3 * col + 2];
-                        place.axes[col][row][m] = r;
                         e += r.abs() * half[col];
                     }
                     lo[row][m] = c[row][m] - e;
                     hi[row][m] = c[row][m] + e;
                 }
             }
-            place.centre = c;
         }
         FilterShape::Cylinder { from, to, growth, local, radius } => {
             let mut a = [[0.0; LANES]; 3];
@@ -710,7 +654,6 @@ fn body_box(w: &Pose, shape: &FilterShape, q4: &L, lo: &mut [L; 3], hi: &mut [L;
                     hi[k][m] = fmax(a[k][m], b[k][m]) + e;
                 }
             }
-            place.ends = [a, b];
         }
     }
 }
@@ -830,27 +773,22 @@ mod tests {
             for threshold in [0.01, 0.3] {
                 let mut marks = vec![0; qs.len()];
                 filter.near_bodies(&qs, threshold, &mut marks);
-                let (mut certified, mut hits, mut marked, mut near, mut axis_certified) = (0, 0, 0, 0, 0);
+                let (mut certified, mut hits, mut marked, mut near) = (0, 0, 0, 0);
                 for (q, &mark) in qs.iter().zip(&marks) {
                     let theirs = exact.clearance_below(&model, &mut data_exact, q, threshold);
                     let ours = checker.clearance_below_bodies(&model, &mut data, q, threshold, mark);
                     assert_eq!(ours.map(f64::to_bits), theirs.map(f64::to_bits), "{name} {q:?}");
                     hits += usize::from(theirs.is_some());
                     for b in 0..filter.n_bodies() {
-                        let pairs: Vec<_> = exact.pairs().iter().filter(|p| p.0 == b).copied().collect();
-                        let gaps = pairs.iter().map(|&(b, o)| exact.aabb_gap_at_update(b, o));
+                        let gaps = exact
+                            .pairs()
+                            .iter()
+                            .filter(|p| p.0 == b)
+                            .map(|&(b, o)| exact.aabb_gap_at_update(b, o));
                         let min_gap = gaps.fold(f64::INFINITY, f64::min);
                         if mark & (1 << b) == 0 {
                             certified += 1;
-                            // Every pair is far by its boxes or, two cylinders, by the
-                            // exact distance (the axis-line certificate).
-                            for (b, o) in pairs {
-                                if exact.aabb_gap_at_update(b, o) < threshold + 0.5 * MARGIN {
-                                    let d = exact.pair_at_update(b, o).distance;
-                                    assert!(d >= threshold + 0.5 * MARGIN, "{name} {q:?}: {d}");
-                                    axis_certified += 1;
-                                }
-                            }
+                            assert!(min_gap >= threshold + 0.5 * MARGIN, "{name} {q:?}");
                         } else {
                             marked += 1;
                             near += usize::from(min_gap < threshold + 2.0 * MARGIN);
@@ -860,9 +798,6 @@ mod tests {
                 assert!(hits > 50, "{name}: the paths reach the obstacles ({hits})");
                 assert!(certified > qs.len(), "{name}: the filter certifies bodies ({certified})");
                 assert_eq!(marked, near, "{name}: only bodies with a near pair are marked");
-                if name == "trees" {
-                    assert!(axis_certified > 100, "{name}: axis-line certificates ({axis_certified})");
-                }
             }
         }
     }
@@ -920,26 +855,10 @@ mod tests {
                 exact.update(&model, &mut data, c);
                 for (b, fb) in filter.bodies.iter().enumerate() {
                     let (mut lo, mut hi) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3]);
-                    let mut place = Placement::ZERO;
-                    body_box(&world[fb.body.unwrap()], &fb.shape, &q[super::super::Q4], &mut lo, &mut hi, &mut place);
+                    body_box(&world[fb.body.unwrap()], &fb.shape, &q[super::super::Q4], &mut lo, &mut hi);
                     let (elo, ehi) = exact.body_aabb(b);
                     for k in 0..3 {
                         worst = worst.max((lo[k][m] - elo[k]).abs()).max((hi[k][m] - ehi[k]).abs());
-                    }
-                    let s = &exact.states[b];
-                    for k in 0..3 {
-                        let (lane, exact) = match fb.shape {
-                            FilterShape::Cylinder { .. } => {
-                                ([place.ends[0][k][m], place.ends[1][k][m]], [s.seg_from[k], s.seg_to[k]])
-                            }
-                            FilterShape::Box { .. } => ([place.centre[k][m], 0.0], [s.iso.translation.vector[k], 0.0]),
-                        };
-                        worst = worst.max((lane[0] - exact[0]).abs()).max((lane[1] - exact[1]).abs());
-                        if matches!(fb.shape, FilterShape::Box { .. }) {
-                            for col in 0..3 {
-                                worst = worst.max((place.axes[col][k][m] - s.frame_rot[(k, col)]).abs());
-                            }
-                        }
                     }
                 }
             }

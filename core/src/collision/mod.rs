@@ -30,7 +30,6 @@
 //!
 //! Frames and units: world frame of [`crate::scene`], metres; q in natural order q1..q7.
 
-mod axis_line;
 mod bound;
 mod convex;
 mod lanes;
