@@ -436,7 +436,7 @@ impl LaneFilter {
             }
             // 1 for a lane with a near pair (or a NaN gap), else 0.
             let mut near = [0u64; LANES];
-            for cluster in &body.clusters {
+            'clusters: for cluster in &body.clusters {
                 if cluster.members.len() > 1 {
                     let g2 = gap2(&lo, &hi, &cluster.lo, &cluster.hi);
                     let mut any = 0u64;
@@ -452,13 +452,14 @@ impl LaneFilter {
                     for m in 0..LANES {
                         near[m] |= u64::from(!(g2[m] > far2));
                     }
-                }
-                let mut every = 1u64;
-                for n in near {
-                    every &= n;
-                }
-                if every != 0 {
-                    break;
+                    // Every lane near: no other obstacle can change the body's marks.
+                    let mut every = 1u64;
+                    for n in near {
+                        every &= n;
+                    }
+                    if every != 0 {
+                        break 'clusters;
+                    }
                 }
             }
             for m in 0..LANES {
