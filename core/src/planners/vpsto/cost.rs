@@ -161,8 +161,16 @@ pub(super) fn crane_costs_filtered(
                     } else {
                         [all; LANES]
                     };
+                    // Is any phase of the block outside a position limit? (Mostly not: then
+                    // the per-phase limit terms below are all zero and skipped.)
+                    let mut outside = false;
+                    for &i in &ACTUATED {
+                        for m in 0..LANES {
+                            outside |= !(q[i][m] >= lo[i] && q[i][m] <= hi[i]);
+                        }
+                    }
                     for m in 0..LANES.min(k_pts - k0) {
-                        for &i in &ACTUATED {
+                        for &i in ACTUATED.iter().filter(|_| outside) {
                             // The division only for a violation (the same quotient).
                             let raw = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0);
                             if raw != 0.0 {
