@@ -183,3 +183,25 @@ fn exact_min_duration_is_analytic_and_bounds_every_sampling() {
         assert!(exact <= dense * (1.0 + 1e-4), "exact {exact} ≫ dense {dense}");
     }
 }
+
+/// The hanging-offset tables kept for the process are the tables built anew, bit for bit,
+/// and a changed model (a heavier grapple: another equilibrium) gets its own table, not
+/// the kept one.
+#[test]
+fn kept_hanging_offset_tables_are_the_built_ones() {
+    let model = Model::default_crane();
+    let built = HangingOffset::build(&model, HangingOffset::DEFAULT_POINTS);
+    for _ in 0..3 {
+        assert_eq!(HangingOffset::new(&model), built);
+        assert_eq!(HangingOffset::new(&model.clone()), built);
+    }
+    assert_eq!(HangingOffset::with_points(&model, 12), HangingOffset::build(&model, 12));
+    let mut changed = model.clone();
+    let last = changed.bodies.len() - 1;
+    changed.bodies[last].inertia.com.x += 0.2;
+    changed.bodies[last].inertia.mass *= 3.0;
+    let other = HangingOffset::new(&changed);
+    assert_eq!(other, HangingOffset::build(&changed, HangingOffset::DEFAULT_POINTS));
+    assert_ne!(other, built, "the changed grapple hangs elsewhere");
+    assert_eq!(HangingOffset::new(&model), built);
+}

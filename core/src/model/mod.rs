@@ -46,7 +46,7 @@ pub enum JointKind {
 }
 
 /// A moving body of the kinematic tree, with the joint that connects it to its parent.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Body {
     /// URDF link name of the body (the link right after the moving joint).
     pub name: String,
@@ -68,7 +68,7 @@ pub struct Body {
 }
 
 /// A named frame (every URDF link), fixed to a body or to the world.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
     pub name: String,
     pub body: Option<usize>,
@@ -150,7 +150,7 @@ pub enum ModelError {
 }
 
 /// The crane: kinematic tree, inertias, limits and planning parameters. Immutable.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     pub name: String,
     /// Moving bodies in topological order (a parent comes before its children).

@@ -432,6 +432,42 @@ impl SwingReplay {
         self.tail_collision_free(model, checker, &settling)
     }
 
+    /// The dense verdict of `traj` as planned and the swing-aware one, together:
+    /// `(collision_free_dense(traj), collision_free_dense(traj) && self.collision_free(traj))`,
+    /// the second `false` without a replay where the first is. The two dense checks look
+    /// at the same times (the swinging trajectory has the plan's sampling), and at each
+    /// time the swinging configuration has the plan's actuated joints, bit for bit
+    /// ([`Trajectory::sample`] interpolates each joint on its own): the bodies before the
+    /// grapple's subtree are where they are in the plan, their pairs give the answer they
+    /// gave there (checked first: the plan's verdict needs every pair anyway), and only the
+    /// grapple's crane bodies are checked on the swinging configuration, on the subtree's
+    /// kinematics alone. The settling tail as in [`Self::collision_free`].
+    pub fn verdicts(&mut self, model: &Model, checker: &mut CollisionChecker, traj: &Trajectory) -> (bool, bool) {
+        if traj.is_empty() {
+            return (collision_free_dense(model, checker, traj), false);
+        }
+        let swung = self.swing(model, traj).ok();
+        let first = first_non_actuated_body(model).unwrap_or(0);
+        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        let n = MIN_VALIDATION_POINTS.max(traj.len());
+        let duration = traj.duration();
+        let mut swing_free = swung.is_some();
+        for i in 0..n {
+            let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+            if !checker.collision_free(model, &mut self.data, &traj.sample(t).0) {
+                return (false, false);
+            }
+            if let (true, Some(sw)) = (swing_free, &swung) {
+                let q = sw.sample(t).0;
+                forward_kinematics_from(model, &mut self.data, &q, first);
+                swing_free = checker.collision_free_bodies_after_fk(model, &self.data, &q, &grapple);
+            }
+        }
+        let Some(swung) = swung.filter(|_| swing_free) else { return (true, false) };
+        let Ok((settling, _, _)) = self.settle(model, &swung) else { return (true, false) };
+        (true, self.tail_collision_free(model, checker, &settling))
+    }
+
     /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
     /// reproduces: a trajectory with controls sampled at `Ts` whose passive joints already
     /// follow the discrete model (4.10) from its first state ([`crate::dynamics::step`]
@@ -532,7 +568,31 @@ impl SwingReplay {
     }
 
     /// RK4 over one interval of length `dt` in [`Self::substeps`] steps.
+    ///
+    /// A stage at the same `τ` as the one before it (RK4's second and third stages) has the
+    /// same actuated position, rate and control, bit for bit (they depend on `τ` alone):
+    /// the bodies before the grapple's subtree are kept from that stage
+    /// ([`non_actuated_acceleration_on_fixed_base`], bit for bit the full dynamics), and only
+    /// the subtree is computed.
     fn rk4(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
+        let n = self.substeps(dt);
+        let data = &mut self.data;
+        let mut last_tau: Option<f64> = None;
+        rk4_steps(n, y0, dt, None, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+            let (q, qd) = iv.at(tau, y);
+            let a: NonActuatedVector = if last_tau.is_some_and(|t| t.to_bits() == tau.to_bits()) {
+                non_actuated_acceleration_on_fixed_base(model, data, &q, &qd, &iv.u)
+            } else {
+                non_actuated_acceleration(model, data, &q, &qd, &iv.u)
+            };
+            last_tau = Some(tau);
+            [y[2], y[3], a[0], a[1]]
+        })
+    }
+
+    /// [`Self::rk4`] with the full dynamics at every stage: the reference it is held to.
+    #[cfg(test)]
+    fn rk4_general(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
         let n = self.substeps(dt);
         let data = &mut self.data;
         rk4_steps(n, y0, dt, None, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
@@ -672,6 +732,35 @@ mod tests {
     use crate::scene::Scenario;
     use rand::{Rng, SeedableRng};
     use std::f64::consts::PI;
+
+    /// The swing's RK4 that keeps the bodies before the grapple's subtree between stages
+    /// at the same `τ` is the full dynamics at every stage, bit for bit: random intervals
+    /// (actuated rates and controls, the grapple deflected and swinging), 1 to 5 RK4 steps
+    /// per interval.
+    #[test]
+    fn swing_rk4_is_the_general_rk4_bit_for_bit() {
+        let model = Model::default_crane();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let mut replay = SwingReplay::new(&model);
+        for k in 0..200 {
+            let qa = model.limits.sample_actuated(&mut rng);
+            let eq = hanging_equilibrium(&model, &qa);
+            let q = assemble(&qa, eq.q5 + rng.random_range(-0.6..0.6), eq.q6 + rng.random_range(-0.4..0.4));
+            let mut qd = JointVector::zeros();
+            for &i in &ACTUATED {
+                qd[i] = rng.random_range(-0.3..0.3);
+            }
+            let u = ActuatedVector::from_fn(|i, _| {
+                rng.random_range(-1.0..1.0) * model.limits.acceleration[i]
+            });
+            let y = [q[NON_ACTUATED[0]], q[NON_ACTUATED[1]], rng.random_range(-0.8..0.8), rng.random_range(-0.5..0.5)];
+            let iv = Interval { q, qd, u };
+            let dt = [0.02, 0.02, 0.05, 0.1][k % 4];
+            let fast = replay.rk4(&model, &iv, &y, dt);
+            let general = replay.rk4_general(&model, &iv, &y, dt);
+            assert_eq!(fast.map(f64::to_bits), general.map(f64::to_bits), "interval {k}, dt {dt}");
+        }
+    }
 
     /// One-sample trajectories: random actuated configurations (some with actuated
     /// velocities, which the tail zeroes), the grapple deflected and swinging.

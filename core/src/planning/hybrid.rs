@@ -110,8 +110,11 @@ impl HybridStage {
 /// same as those of [`crate::planners::validation::validate`] and the replay).
 fn passes(model: &Model, checker: &CollisionChecker, traj: &Trajectory, swing_aware: bool) -> bool {
     let mut c = checker.clone();
-    collision_free_dense(model, &mut c, traj)
-        && (!swing_aware || SwingReplay::new(model).collision_free(model, &mut c, traj))
+    if swing_aware {
+        SwingReplay::new(model).verdicts(model, &mut c, traj) == (true, true)
+    } else {
+        collision_free_dense(model, &mut c, traj)
+    }
 }
 
 /// [`passes`] for a trajectory that obeys the planner's model: controls at `Ts`, every

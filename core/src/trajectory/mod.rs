@@ -285,6 +285,12 @@ impl MinAccelerationPrior {
     }
 }
 
+/// Tables kept by [`HangingOffset::with_points`]: (model, points, table).
+type TableCache = Vec<(Model, usize, Vec<[f64; 2]>)>;
+static TABLES: std::sync::Mutex<TableCache> = std::sync::Mutex::new(Vec::new());
+/// How many models' tables [`TABLES`] keeps (a process plans for one crane, tests for a few).
+const TABLES_KEPT: usize = 4;
+
 /// Offset of the static hanging equilibrium of the grapple from the plumb pose
 /// `q5 = π/2 − q2 − q3`, `q6 = π/2`. It depends on the rotator angle q7 alone (see the
 /// IK module docs), so it is tabulated once over q7 ∈ [−π, π] (periodic) and linearly
@@ -303,7 +309,28 @@ impl HangingOffset {
         Self::with_points(model, Self::DEFAULT_POINTS)
     }
 
+    /// The table of `n` points (at least 2). The same model and `n` give the same table,
+    /// bit for bit, so the last few tables are kept for the process ([`TABLES`]): building
+    /// one solves `n + 1` equilibria (≈ 1–2 ms for the default 72, a tenth of a hybrid
+    /// plan), looking one up compares the model (≈ 1 µs). The key is the whole [`Model`]
+    /// (`==`), so a changed model (its pub fields are writable) never meets a stale table.
     pub fn with_points(model: &Model, n: usize) -> Self {
+        let n = n.max(2);
+        let tables = || TABLES.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, _, t)) = tables().iter().find(|(m, k, _)| *k == n && m == model) {
+            return HangingOffset { table: t.clone() };
+        }
+        let t = Self::build(model, n);
+        let mut cache = tables();
+        if cache.len() >= TABLES_KEPT {
+            cache.remove(0);
+        }
+        cache.push((model.clone(), n, t.table.clone()));
+        t
+    }
+
+    /// [`Self::with_points`] without the cache: `n + 1` equilibrium solves.
+    pub fn build(model: &Model, n: usize) -> Self {
         let n = n.max(2);
         let mut qa = model.start_qa;
         let table = (0..=n)

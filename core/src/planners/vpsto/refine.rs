@@ -174,14 +174,14 @@ pub fn refine_from_with(
         validations.set(validations.get() + 1);
         let (traj, t) = trajectory_of(x);
         let mut c = checker.clone();
-        let dense = collision_free_dense(model, &mut c, &traj);
-        let sw = opts.swing_aware.then(|| {
-            dense
-                && replay
-                    .borrow_mut()
-                    .get_or_insert_with(|| SwingReplay::new(model))
-                    .collision_free(model, &mut c, &traj)
-        });
+        let (dense, sw) = if opts.swing_aware {
+            // Both verdicts in one pass ([`SwingReplay::verdicts`]).
+            let (dense, swing) =
+                replay.borrow_mut().get_or_insert_with(|| SwingReplay::new(model)).verdicts(model, &mut c, &traj);
+            (dense, Some(swing))
+        } else {
+            (collision_free_dense(model, &mut c, &traj), None)
+        };
         let ok = dense && sw != Some(false);
         ((x.to_vec(), traj, t, dense, sw), ok)
     };
