@@ -446,24 +446,42 @@ impl SwingReplay {
         if traj.is_empty() {
             return (collision_free_dense(model, checker, traj), false);
         }
-        let swung = self.swing(model, traj).ok();
+        // The swing is integrated only as far as the checked times need it, so that a plan
+        // that collides as planned costs no more than its own check up to the collision.
+        let mut swing = self.swing_start(model, traj).ok().map(|(passive, out, y)| (passive, out, y, 0usize));
         let first = first_non_actuated_body(model).unwrap_or(0);
         let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        let mut data = Data::new(model);
         let n = MIN_VALIDATION_POINTS.max(traj.len());
-        let duration = traj.duration();
-        let mut swing_free = swung.is_some();
+        let (duration, last) = (traj.duration(), traj.len() - 1);
         for i in 0..n {
             let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
-            if !checker.collision_free(model, &mut self.data, &traj.sample(t).0) {
+            if !checker.collision_free(model, &mut data, &traj.sample(t).0) {
                 return (false, false);
             }
-            if let (true, Some(sw)) = (swing_free, &swung) {
-                let q = sw.sample(t).0;
-                forward_kinematics_from(model, &mut self.data, &q, first);
-                swing_free = checker.collision_free_bodies_after_fk(model, &self.data, &q, &grapple);
+            let Some((passive, out, y, done)) = &mut swing else { continue };
+            // `Trajectory::sample(t)` reads samples ⌊t/dt⌋ and the one after it.
+            let need = ((t / traj.dt).clamp(0.0, last as f64).floor() as usize + 1).min(last);
+            while *done < need {
+                match self.swing_interval(model, traj, *passive, *done, y) {
+                    Ok(next) => *y = next,
+                    Err(_) => break,
+                }
+                *done += 1;
+                set_passive(&mut out.q[*done], &mut out.qd[*done], y);
+            }
+            if *done < need {
+                swing = None;
+                continue;
+            }
+            let q = out.sample(t).0;
+            forward_kinematics_from(model, &mut data, &q, first);
+            if !checker.collision_free_bodies_after_fk(model, &data, &q, &grapple) {
+                swing = None;
             }
         }
-        let Some(swung) = swung.filter(|_| swing_free) else { return (true, false) };
+        let Some((_, swung, _, done)) = swing else { return (true, false) };
+        debug_assert_eq!(done, last);
         let Ok((settling, _, _)) = self.settle(model, &swung) else { return (true, false) };
         (true, self.tail_collision_free(model, checker, &settling))
     }
@@ -523,13 +541,28 @@ impl SwingReplay {
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
     /// their rates integrated as [`Self::replay`] does.
     pub fn swing(&mut self, model: &Model, traj: &Trajectory) -> Result<Trajectory, SwingError> {
+        let (passive, mut out, mut y) = self.swing_start(model, traj)?;
+        for k in 0..traj.len() - 1 {
+            y = self.swing_interval(model, traj, passive, k, &y)?;
+            set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+        }
+        Ok(out)
+    }
+
+    /// The start of [`Self::swing`]: the passive model, `traj` with the first sample's
+    /// passive state set, and that state.
+    fn swing_start(
+        &mut self,
+        model: &Model,
+        traj: &Trajectory,
+    ) -> Result<(PassiveModel, Trajectory, [f64; 4]), SwingError> {
         check_input(traj)?;
         let passive = self.passive_model(model, traj);
         if passive == PassiveModel::Discrete && !at_ts(model, traj.dt) {
             return Err(SwingError::NotAtTs { dt: traj.dt, ts: model.sampling_time });
         }
         let mut out = traj.clone();
-        let mut y = match traj.u {
+        let y = match traj.u {
             Some(_) => passive_state(&traj.q[0], &traj.qd[0]),
             None => {
                 let eq = hanging_equilibrium(model, &actuated_part(&traj.q[0]));
@@ -537,28 +570,37 @@ impl SwingReplay {
             }
         };
         set_passive(&mut out.q[0], &mut out.qd[0], &y);
-        for k in 0..traj.len() - 1 {
-            let u = match &traj.u {
-                Some(u) => u[k],
-                None => {
-                    let a = traj.acceleration(k);
-                    ActuatedVector::from_fn(|i, _| a[ACTUATED[i]])
-                }
-            };
-            let iv = Interval { q: traj.q[k], qd: traj.qd[k], u };
-            y = match passive {
-                PassiveModel::Discrete => {
-                    let (q, qd) = iv.at(0.0, &y);
-                    passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &u))
-                }
-                PassiveModel::Continuous => self.rk4(model, &iv, &y, traj.dt),
-            };
-            if y.iter().any(|v| !v.is_finite()) {
-                return Err(SwingError::Diverged((k + 1) as f64 * traj.dt));
+        Ok((passive, out, y))
+    }
+
+    /// One interval of [`Self::swing`]: the passive state at sample `k + 1` from `y` at `k`.
+    fn swing_interval(
+        &mut self,
+        model: &Model,
+        traj: &Trajectory,
+        passive: PassiveModel,
+        k: usize,
+        y: &[f64; 4],
+    ) -> Result<[f64; 4], SwingError> {
+        let u = match &traj.u {
+            Some(u) => u[k],
+            None => {
+                let a = traj.acceleration(k);
+                ActuatedVector::from_fn(|i, _| a[ACTUATED[i]])
             }
-            set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+        };
+        let iv = Interval { q: traj.q[k], qd: traj.qd[k], u };
+        let y = match passive {
+            PassiveModel::Discrete => {
+                let (q, qd) = iv.at(0.0, y);
+                passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &u))
+            }
+            PassiveModel::Continuous => self.rk4(model, &iv, y, traj.dt),
+        };
+        if y.iter().any(|v| !v.is_finite()) {
+            return Err(SwingError::Diverged((k + 1) as f64 * traj.dt));
         }
-        Ok(out)
+        Ok(y)
     }
 
     /// RK4 steps per interval of `dt` s.
