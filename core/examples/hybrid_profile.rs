@@ -30,5 +30,11 @@ fn main() {
             }
         }
     }
-    println!("{} {} median compute {:.5} s over {}", kind.name(), planner.label(), median(&times).unwrap_or(f64::NAN), times.len());
+    println!(
+        "{} {} median compute {:.5} s over {}",
+        kind.name(),
+        planner.label(),
+        median(&times).unwrap_or(f64::NAN),
+        times.len()
+    );
 }

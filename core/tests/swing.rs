@@ -417,7 +417,11 @@ fn swing_verdict_is_the_full_replay_on_vpsto_plans() {
             assert_eq!(replay.collision_free(&model, &mut checker, t), full, "{kind:?} problem {k}");
             // Both verdicts in one pass: the plan's dense verdict and the replay's.
             let dense = craneplan::planners::validation::collision_free_dense(&model, &mut checker, t);
-            assert_eq!(replay.verdicts(&model, &mut checker, t), (dense, dense && full), "{kind:?} problem {k}");
+            assert_eq!(
+                replay.verdicts(&model, &mut checker, t),
+                (dense, dense && full),
+                "{kind:?} problem {k}"
+            );
             plans += 1;
             free += usize::from(full);
             swing_only += usize::from(!full && validate(&model, &mut checker, t, &p.goal_qa).collision_free);

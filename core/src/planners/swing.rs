@@ -442,7 +442,12 @@ impl SwingReplay {
     /// gave there (checked first: the plan's verdict needs every pair anyway), and only the
     /// grapple's crane bodies are checked on the swinging configuration, on the subtree's
     /// kinematics alone. The settling tail as in [`Self::collision_free`].
-    pub fn verdicts(&mut self, model: &Model, checker: &mut CollisionChecker, traj: &Trajectory) -> (bool, bool) {
+    pub fn verdicts(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        traj: &Trajectory,
+    ) -> (bool, bool) {
         if traj.is_empty() {
             return (collision_free_dense(model, checker, traj), false);
         }
@@ -792,10 +797,14 @@ mod tests {
             for &i in &ACTUATED {
                 qd[i] = rng.random_range(-0.3..0.3);
             }
-            let u = ActuatedVector::from_fn(|i, _| {
-                rng.random_range(-1.0..1.0) * model.limits.acceleration[i]
-            });
-            let y = [q[NON_ACTUATED[0]], q[NON_ACTUATED[1]], rng.random_range(-0.8..0.8), rng.random_range(-0.5..0.5)];
+            let u =
+                ActuatedVector::from_fn(|i, _| rng.random_range(-1.0..1.0) * model.limits.acceleration[i]);
+            let y = [
+                q[NON_ACTUATED[0]],
+                q[NON_ACTUATED[1]],
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.5..0.5),
+            ];
             let iv = Interval { q, qd, u };
             let dt = [0.02, 0.02, 0.05, 0.1][k % 4];
             let fast = replay.rk4(&model, &iv, &y, dt);

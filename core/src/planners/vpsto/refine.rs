@@ -176,8 +176,10 @@ pub fn refine_from_with(
         let mut c = checker.clone();
         let (dense, sw) = if opts.swing_aware {
             // Both verdicts in one pass ([`SwingReplay::verdicts`]).
-            let (dense, swing) =
-                replay.borrow_mut().get_or_insert_with(|| SwingReplay::new(model)).verdicts(model, &mut c, &traj);
+            let (dense, swing) = replay
+                .borrow_mut()
+                .get_or_insert_with(|| SwingReplay::new(model))
+                .verdicts(model, &mut c, &traj);
             (dense, Some(swing))
         } else {
             (collision_free_dense(model, &mut c, &traj), None)
