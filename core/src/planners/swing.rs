@@ -432,6 +432,65 @@ impl SwingReplay {
         self.tail_collision_free(model, checker, &settling)
     }
 
+    /// The dense verdict of `traj` as planned and the swing-aware one, together:
+    /// `(collision_free_dense(traj), collision_free_dense(traj) && self.collision_free(traj))`,
+    /// the second `false` without a replay where the first is. The two dense checks look
+    /// at the same times (the swinging trajectory has the plan's sampling), and at each
+    /// time the swinging configuration has the plan's actuated joints, bit for bit
+    /// ([`Trajectory::sample`] interpolates each joint on its own): the bodies before the
+    /// grapple's subtree are where they are in the plan, their pairs give the answer they
+    /// gave there (checked first: the plan's verdict needs every pair anyway), and only the
+    /// grapple's crane bodies are checked on the swinging configuration, on the subtree's
+    /// kinematics alone. The settling tail as in [`Self::collision_free`].
+    pub fn verdicts(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        traj: &Trajectory,
+    ) -> (bool, bool) {
+        if traj.is_empty() {
+            return (collision_free_dense(model, checker, traj), false);
+        }
+        // The swing is integrated only as far as the checked times need it, so that a plan
+        // that collides as planned costs no more than its own check up to the collision.
+        let mut swing = self.swing_start(model, traj).ok().map(|(passive, out, y)| (passive, out, y, 0usize));
+        let first = first_non_actuated_body(model).unwrap_or(0);
+        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        let mut data = Data::new(model);
+        let n = MIN_VALIDATION_POINTS.max(traj.len());
+        let (duration, last) = (traj.duration(), traj.len() - 1);
+        for i in 0..n {
+            let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+            if !checker.collision_free(model, &mut data, &traj.sample(t).0) {
+                return (false, false);
+            }
+            let Some((passive, out, y, done)) = &mut swing else { continue };
+            // `Trajectory::sample(t)` reads samples ⌊t/dt⌋ and the one after it.
+            let need = ((t / traj.dt).clamp(0.0, last as f64).floor() as usize + 1).min(last);
+            while *done < need {
+                match self.swing_interval(model, traj, *passive, *done, y) {
+                    Ok(next) => *y = next,
+                    Err(_) => break,
+                }
+                *done += 1;
+                set_passive(&mut out.q[*done], &mut out.qd[*done], y);
+            }
+            if *done < need {
+                swing = None;
+                continue;
+            }
+            let q = out.sample(t).0;
+            forward_kinematics_from(model, &mut data, &q, first);
+            if !checker.collision_free_bodies_after_fk(model, &data, &q, &grapple) {
+                swing = None;
+            }
+        }
+        let Some((_, swung, _, done)) = swing else { return (true, false) };
+        debug_assert_eq!(done, last);
+        let Ok((settling, _, _)) = self.settle(model, &swung) else { return (true, false) };
+        (true, self.tail_collision_free(model, checker, &settling))
+    }
+
     /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
     /// reproduces: a trajectory with controls sampled at `Ts` whose passive joints already
     /// follow the discrete model (4.10) from its first state ([`crate::dynamics::step`]
@@ -487,13 +546,28 @@ impl SwingReplay {
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
     /// their rates integrated as [`Self::replay`] does.
     pub fn swing(&mut self, model: &Model, traj: &Trajectory) -> Result<Trajectory, SwingError> {
+        let (passive, mut out, mut y) = self.swing_start(model, traj)?;
+        for k in 0..traj.len() - 1 {
+            y = self.swing_interval(model, traj, passive, k, &y)?;
+            set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+        }
+        Ok(out)
+    }
+
+    /// The start of [`Self::swing`]: the passive model, `traj` with the first sample's
+    /// passive state set, and that state.
+    fn swing_start(
+        &mut self,
+        model: &Model,
+        traj: &Trajectory,
+    ) -> Result<(PassiveModel, Trajectory, [f64; 4]), SwingError> {
         check_input(traj)?;
         let passive = self.passive_model(model, traj);
         if passive == PassiveModel::Discrete && !at_ts(model, traj.dt) {
             return Err(SwingError::NotAtTs { dt: traj.dt, ts: model.sampling_time });
         }
         let mut out = traj.clone();
-        let mut y = match traj.u {
+        let y = match traj.u {
             Some(_) => passive_state(&traj.q[0], &traj.qd[0]),
             None => {
                 let eq = hanging_equilibrium(model, &actuated_part(&traj.q[0]));
@@ -501,28 +575,37 @@ impl SwingReplay {
             }
         };
         set_passive(&mut out.q[0], &mut out.qd[0], &y);
-        for k in 0..traj.len() - 1 {
-            let u = match &traj.u {
-                Some(u) => u[k],
-                None => {
-                    let a = traj.acceleration(k);
-                    ActuatedVector::from_fn(|i, _| a[ACTUATED[i]])
-                }
-            };
-            let iv = Interval { q: traj.q[k], qd: traj.qd[k], u };
-            y = match passive {
-                PassiveModel::Discrete => {
-                    let (q, qd) = iv.at(0.0, &y);
-                    passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &u))
-                }
-                PassiveModel::Continuous => self.rk4(model, &iv, &y, traj.dt),
-            };
-            if y.iter().any(|v| !v.is_finite()) {
-                return Err(SwingError::Diverged((k + 1) as f64 * traj.dt));
+        Ok((passive, out, y))
+    }
+
+    /// One interval of [`Self::swing`]: the passive state at sample `k + 1` from `y` at `k`.
+    fn swing_interval(
+        &mut self,
+        model: &Model,
+        traj: &Trajectory,
+        passive: PassiveModel,
+        k: usize,
+        y: &[f64; 4],
+    ) -> Result<[f64; 4], SwingError> {
+        let u = match &traj.u {
+            Some(u) => u[k],
+            None => {
+                let a = traj.acceleration(k);
+                ActuatedVector::from_fn(|i, _| a[ACTUATED[i]])
             }
-            set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+        };
+        let iv = Interval { q: traj.q[k], qd: traj.qd[k], u };
+        let y = match passive {
+            PassiveModel::Discrete => {
+                let (q, qd) = iv.at(0.0, y);
+                passive_state_of(&step(model, &mut self.data, &join_state(&q, &qd), &u))
+            }
+            PassiveModel::Continuous => self.rk4(model, &iv, y, traj.dt),
+        };
+        if y.iter().any(|v| !v.is_finite()) {
+            return Err(SwingError::Diverged((k + 1) as f64 * traj.dt));
         }
-        Ok(out)
+        Ok(y)
     }
 
     /// RK4 steps per interval of `dt` s.
@@ -532,7 +615,31 @@ impl SwingReplay {
     }
 
     /// RK4 over one interval of length `dt` in [`Self::substeps`] steps.
+    ///
+    /// A stage at the same `τ` as the one before it (RK4's second and third stages) has the
+    /// same actuated position, rate and control, bit for bit (they depend on `τ` alone):
+    /// the bodies before the grapple's subtree are kept from that stage
+    /// ([`non_actuated_acceleration_on_fixed_base`], bit for bit the full dynamics), and only
+    /// the subtree is computed.
     fn rk4(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
+        let n = self.substeps(dt);
+        let data = &mut self.data;
+        let mut last_tau: Option<f64> = None;
+        rk4_steps(n, y0, dt, None, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
+            let (q, qd) = iv.at(tau, y);
+            let a: NonActuatedVector = if last_tau.is_some_and(|t| t.to_bits() == tau.to_bits()) {
+                non_actuated_acceleration_on_fixed_base(model, data, &q, &qd, &iv.u)
+            } else {
+                non_actuated_acceleration(model, data, &q, &qd, &iv.u)
+            };
+            last_tau = Some(tau);
+            [y[2], y[3], a[0], a[1]]
+        })
+    }
+
+    /// [`Self::rk4`] with the full dynamics at every stage: the reference it is held to.
+    #[cfg(test)]
+    fn rk4_general(&mut self, model: &Model, iv: &Interval, y0: &[f64; 4], dt: f64) -> [f64; 4] {
         let n = self.substeps(dt);
         let data = &mut self.data;
         rk4_steps(n, y0, dt, None, |tau: f64, y: &[f64; 4]| -> [f64; 4] {
@@ -672,6 +779,39 @@ mod tests {
     use crate::scene::Scenario;
     use rand::{Rng, SeedableRng};
     use std::f64::consts::PI;
+
+    /// The swing's RK4 that keeps the bodies before the grapple's subtree between stages
+    /// at the same `τ` is the full dynamics at every stage, bit for bit: random intervals
+    /// (actuated rates and controls, the grapple deflected and swinging), 1 to 5 RK4 steps
+    /// per interval.
+    #[test]
+    fn swing_rk4_is_the_general_rk4_bit_for_bit() {
+        let model = Model::default_crane();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let mut replay = SwingReplay::new(&model);
+        for k in 0..200 {
+            let qa = model.limits.sample_actuated(&mut rng);
+            let eq = hanging_equilibrium(&model, &qa);
+            let q = assemble(&qa, eq.q5 + rng.random_range(-0.6..0.6), eq.q6 + rng.random_range(-0.4..0.4));
+            let mut qd = JointVector::zeros();
+            for &i in &ACTUATED {
+                qd[i] = rng.random_range(-0.3..0.3);
+            }
+            let u =
+                ActuatedVector::from_fn(|i, _| rng.random_range(-1.0..1.0) * model.limits.acceleration[i]);
+            let y = [
+                q[NON_ACTUATED[0]],
+                q[NON_ACTUATED[1]],
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.5..0.5),
+            ];
+            let iv = Interval { q, qd, u };
+            let dt = [0.02, 0.02, 0.05, 0.1][k % 4];
+            let fast = replay.rk4(&model, &iv, &y, dt);
+            let general = replay.rk4_general(&model, &iv, &y, dt);
+            assert_eq!(fast.map(f64::to_bits), general.map(f64::to_bits), "interval {k}, dt {dt}");
+        }
+    }
 
     /// One-sample trajectories: random actuated configurations (some with actuated
     /// velocities, which the tail zeroes), the grapple deflected and swinging.
