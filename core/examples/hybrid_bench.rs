@@ -13,9 +13,11 @@
 //! swing-aware collisions; per hybrid: median ratios to the cold expert on the same goal,
 //! and how often it fell back. One CSV line per plan on stderr.
 
+mod common;
+
+use common::TuningProblems;
 use craneplan::collision::CollisionChecker;
 use craneplan::eval::stats::median;
-use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::model::Model;
 use craneplan::planners::RunControl;
 use craneplan::planning::{HybridSettings, NetworkChoice, PlanDetails, Planner, PlannerSettings, plan};
@@ -33,13 +35,9 @@ struct Tally {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
-    let count: usize = args.get(2).map_or(30, |s| s.parse().expect("count"));
-    let seed: u64 = args.get(3).map_or(424_242, |s| s.parse().expect("seed"));
+    let TuningProblems { kind, count, seed, spec } = TuningProblems::from_args(&args, 30, 424_242);
     let which = args.get(4).map_or("both", String::as_str);
     let model = Model::default_crane();
-    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
-    spec.per_layout = 10;
     let mut base: Vec<&str> = Vec::new();
     match which {
         "vpsto" => base.extend(["vpsto", "vpsto-swing", "vpsto-hybrid"]),

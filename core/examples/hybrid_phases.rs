@@ -9,11 +9,14 @@
 //! the control net's rollout (reached?), its validation and replay, the warm and cold
 //! MPC (first-solve iterations, steps). Medians at the end.
 
+mod common;
+
+use common::TuningProblems;
 use craneplan::collision::CollisionChecker;
 use craneplan::dynamics::state_at_rest;
 use craneplan::eval::stats::median;
 use craneplan::kinematics::hanging_configuration;
-use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
+use craneplan::learning::dataset::ScenarioKind;
 use craneplan::learning::features::Policy;
 use craneplan::learning::policy::{ControlPolicy, ViaPointPolicy};
 use craneplan::model::Model;
@@ -29,12 +32,8 @@ use web_time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
-    let count: usize = args.get(2).map_or(20, |s| s.parse().expect("count"));
-    let seed: u64 = args.get(3).map_or(1001, |s| s.parse().expect("seed"));
+    let TuningProblems { kind, count, seed, spec } = TuningProblems::from_args(&args, 20, 1001);
     let model = Model::default_crane();
-    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
-    spec.per_layout = 10;
     let none = RunControl::default();
     let hanging = HangingOffset::new(&model);
     let mut cols: BTreeMap<&str, Vec<f64>> = BTreeMap::new();

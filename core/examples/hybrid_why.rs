@@ -5,8 +5,10 @@
 //!
 //! `cargo run --release -p craneplan --example hybrid_why -- <none|wall|trees> <count> [seed]`
 
+mod common;
+
+use common::TuningProblems;
 use craneplan::collision::CollisionChecker;
-use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::learning::features::Policy;
 use craneplan::learning::policy::ViaPointPolicy;
 use craneplan::model::Model;
@@ -19,12 +21,8 @@ use std::collections::BTreeMap;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
-    let count: usize = args.get(2).map_or(100, |s| s.parse().expect("count"));
-    let seed: u64 = args.get(3).map_or(424_242, |s| s.parse().expect("seed"));
+    let TuningProblems { kind, count, seed, spec } = TuningProblems::from_args(&args, 100, 424_242);
     let model = Model::default_crane();
-    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
-    spec.per_layout = 10;
     let none = RunControl::default();
     let mut tally: BTreeMap<String, usize> = BTreeMap::new();
     for k in 0..count {

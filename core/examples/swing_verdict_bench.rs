@@ -7,9 +7,11 @@
 //! plan; prints the median and mean verdict time, the verdicts (a bit string, to compare two
 //! builds) and the replay's own verdict agreement.
 
+mod common;
+
+use common::TuningProblems;
 use craneplan::collision::CollisionChecker;
 use craneplan::eval::stats::median;
-use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 use craneplan::model::Model;
 use craneplan::planners::RunControl;
 use craneplan::planners::swing::SwingReplay;
@@ -19,13 +21,9 @@ use web_time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kind = ScenarioKind::from_name(args.get(1).map_or("none", String::as_str)).expect("none|wall|trees");
-    let count: usize = args.get(2).map_or(50, |s| s.parse().expect("count"));
-    let seed: u64 = args.get(3).map_or(424_242, |s| s.parse().expect("seed"));
+    let TuningProblems { kind, count, seed, spec } = TuningProblems::from_args(&args, 50, 424_242);
     let reps: usize = args.get(4).map_or(5, |s| s.parse().expect("reps"));
     let model = Model::default_crane();
-    let mut spec = DatasetSpec::new(kind, Expert::Vpsto, count, seed);
-    spec.per_layout = 10;
     let none = RunControl::default();
     let mut replay = SwingReplay::new(&model);
     let (mut times, mut verdicts, mut agree) = (Vec::new(), String::new(), 0);
@@ -64,7 +62,8 @@ fn main() {
     }
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     println!(
-        "{} plans: verdict median {:.3} ms, mean {:.3} ms; verdicts {verdicts}; replay agrees on {agree}",
+        "{} seed {seed}, {} plans: verdict median {:.3} ms, mean {:.3} ms; verdicts {verdicts}; replay agrees on {agree}",
+        kind.name(),
         times.len(),
         1e3 * median(&times).unwrap_or(f64::NAN),
         1e3 * mean
