@@ -4,8 +4,8 @@ use craneplan::learning::dataset::{DatasetSpec, Expert, ScenarioKind};
 
 /// The tuning problems named on an example's command line, `<none|wall|trees> [count]
 /// [seed]` (arguments 1–3): problem `k` is problem `k` of a VP-STO data-set spec with that
-/// seed, with a new tree layout every 10 goals. Seeds other than those of the tuning and test
-/// sets (1001, 3001) keep the examples' choices off both.
+/// seed, with a new tree layout every 10 goals. Choices made with them use seeds other than
+/// the test sets' (3001).
 pub struct TuningProblems {
     pub kind: ScenarioKind,
     pub count: usize,

@@ -170,11 +170,13 @@ pub(super) fn crane_costs_filtered(
                         }
                     }
                     for m in 0..LANES.min(k_pts - k0) {
-                        for &i in ACTUATED.iter().filter(|_| outside) {
-                            // The division only for a violation (the same quotient).
-                            let raw = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0);
-                            if raw != 0.0 {
-                                penalty += settings.limit_penalty * (raw / (hi[i] - lo[i]));
+                        if outside {
+                            for &i in &ACTUATED {
+                                // The division only for a violation (the same quotient).
+                                let raw = (lo[i] - q[i][m]).max(q[i][m] - hi[i]).max(0.0);
+                                if raw != 0.0 {
+                                    penalty += settings.limit_penalty * (raw / (hi[i] - lo[i]));
+                                }
                             }
                         }
                         if marks[m] != 0 {
