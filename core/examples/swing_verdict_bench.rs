@@ -1,5 +1,6 @@
-//! Cost of the swing-aware collision verdict (`SwingReplay::collision_free`) per plan, on
-//! VP-STO plans of the problems `hybrid_bench` draws.
+//! Cost of the swing-aware collision verdicts per plan, on VP-STO plans of the problems
+//! `hybrid_bench` draws: `SwingReplay::collision_free` and the hybrids' fused
+//! `SwingReplay::verdicts` (two cores; `RAYON_NUM_THREADS=1` runs its halves in order).
 //!
 //! `cargo run --release -p craneplan --example swing_verdict_bench -- <none|wall|trees> <count> [seed] [reps]`
 //!
@@ -28,6 +29,7 @@ fn main() {
     let mut replay = SwingReplay::new(&model);
     let (mut times, mut verdicts, mut agree) = (Vec::new(), String::new(), 0);
     let (mut swing_t, mut dense_t, mut tail_t) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut fused_t, mut fused_agree) = (Vec::new(), 0);
     for k in 0..count {
         let Some(sampled) = spec.problem(&model, k) else { continue };
         let Ok(problem) = Problem::new(&model, sampled.scenario, None, sampled.goal) else { continue };
@@ -43,6 +45,14 @@ fn main() {
             v = std::hint::black_box(replay.collision_free(&model, &mut checker, traj));
         }
         times.push(t.elapsed().as_secs_f64() / reps as f64);
+        let t = Instant::now();
+        let mut fused = (false, false);
+        for _ in 0..reps {
+            fused = std::hint::black_box(replay.verdicts(&model, &mut checker, traj));
+        }
+        fused_t.push(t.elapsed().as_secs_f64() / reps as f64);
+        let planned = collision_free_dense(&model, &mut checker, traj);
+        fused_agree += usize::from(fused == (planned, planned && v));
         let t = Instant::now();
         let swung = replay.swing(&model, traj).unwrap();
         swing_t.push(t.elapsed().as_secs_f64());
@@ -67,6 +77,10 @@ fn main() {
         times.len(),
         1e3 * median(&times).unwrap_or(f64::NAN),
         1e3 * mean
+    );
+    println!(
+        "  fused verdicts (plan and swing): median {:.3} ms; equal to the separate verdicts on {fused_agree}",
+        1e3 * median(&fused_t).unwrap_or(f64::NAN)
     );
     let avg = |v: &[f64]| 1e3 * v.iter().sum::<f64>() / v.len().max(1) as f64;
     println!(

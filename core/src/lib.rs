@@ -13,6 +13,7 @@ pub mod io;
 pub mod kinematics;
 pub mod learning;
 pub mod model;
+pub mod par;
 pub mod planners;
 pub mod planning;
 pub mod scene;

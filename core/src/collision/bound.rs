@@ -147,9 +147,10 @@ impl BodyMotion {
         r
     }
 
-    /// The bound [`Self::within`] compares, in full (for the tests).
+    /// The bound [`Self::within`] compares, in full: how far any point of the body can
+    /// move from `q0` to `q1` (straight in joint space), `+inf` where a prismatic
+    /// coordinate leaves the bounded range.
     #[inline]
-    #[cfg(test)]
     fn distance_from(&self, r0: &[f64; MAX_CHAIN], q0: &JointVector, q1: &JointVector) -> f64 {
         for j in 0..NQ {
             if q0[j].abs() > self.reach[j] || q1[j].abs() > self.reach[j] {
@@ -413,6 +414,51 @@ impl CollisionChecker {
     }
 }
 
+impl CollisionChecker {
+    /// Is each crane body of `bodies` farther than `margin` from every obstacle at every
+    /// configuration `q'` with `|q'_j − q_j| ≤ half_width[j]`? `data` holds the kinematics
+    /// of `q` for those bodies. Each body's motion from `q` to any such `q'` is at most
+    /// [`BodyMotion`]'s bound for the box's corner (the bound grows with every `|Δq_j|`),
+    /// and a pair is clear where its bounding-box gap, else its exact distance (less the
+    /// rounding allowance), exceeds that bound plus `margin`. `false` for a body without a
+    /// bound. Leaves those bodies' states at `q` (a later `*_at_update` query needs a full
+    /// update first).
+    pub fn bodies_clear_around(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        q: &JointVector,
+        half_width: &JointVector,
+        bodies: &[usize],
+        margin: f64,
+    ) -> bool {
+        let corner = q + half_width.abs();
+        for &b in bodies {
+            self.update_body(model, data, q, b);
+            let Some(motion) = &self.motion[b] else { return false };
+            let s = &self.states[b];
+            let center = (s.aabb_min + s.aabb_max) * 0.5;
+            let radius = (s.aabb_max - s.aabb_min).norm() * 0.5;
+            let reach = motion.distance_from(&motion.axis_distances(data, &center, radius), q, &corner);
+            let need = reach + margin + MARGIN;
+            if !need.is_finite() {
+                return false;
+            }
+            for i in 0..self.pairs.len() {
+                let (pb, o) = self.pairs[i];
+                if pb != b || self.aabb_gap_squared_at_update(b, o) > need * need * (1.0 + 1e-12) {
+                    continue;
+                }
+                let d = self.pair_at_update(b, o).distance;
+                if d - MARGIN * (1.0 + d.abs()) <= need {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
 /// [`forward_kinematics`](crate::kinematics::forward_kinematics) of the model bodies up to
 /// index `last` (a body's parents come before it), the same placements.
 pub(super) fn kinematics_prefix(model: &Model, data: &mut Data, q: &JointVector, last: Option<usize>) {
@@ -460,6 +506,45 @@ mod tests {
             }
         }
         out
+    }
+
+    /// `bodies_clear_around` is a certificate for its whole box: where it holds, every
+    /// configuration sampled in the box keeps more than the margin between those bodies and
+    /// the scene (exact signed distances); it holds and fails on the paths.
+    #[test]
+    fn bodies_clear_around_covers_its_box() {
+        let model = Model::default_crane();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let margin = 0.01;
+        for name in ["none", "wall", "trees"] {
+            let scenario = Scenario::builtin(name).unwrap();
+            let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let bodies: Vec<usize> = (0..checker.crane_bodies().len()).collect();
+            let mut data = Data::new(&model);
+            let (mut clear, mut not) = (0, 0);
+            for q in paths(&model, &scenario, 13, 20, 30) {
+                let half = JointVector::from_fn(|j, _| {
+                    let w = if crate::model::NON_ACTUATED.contains(&j) { 0.3 } else { 0.03 };
+                    rng.random_range(0.0..w)
+                });
+                crate::kinematics::forward_kinematics(&model, &mut data, &q);
+                if !checker.bodies_clear_around(&model, &data, &q, &half, &bodies, margin) {
+                    not += 1;
+                    continue;
+                }
+                clear += 1;
+                for _ in 0..20 {
+                    let q1 = JointVector::from_fn(|j, _| q[j] + half[j] * rng.random_range(-1.0..=1.0));
+                    let min = checker
+                        .signed_distances(&model, &mut data, &q1)
+                        .iter()
+                        .map(|p| p.distance)
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(min > margin, "{name}: {min} m at {q1:?}, certified around {q:?} ± {half:?}");
+                }
+            }
+            assert!(clear > 50 && not > 20, "{name}: {clear} certified, {not} not");
+        }
     }
 
     /// The memo's answers are the exact queries' answers, bit for bit, over paths through

@@ -77,7 +77,7 @@ pub fn crba_after_fk<T: Real>(model: &Model, data: &mut Data<T>) -> MassMatrix<T
 /// `data`, without the rest of the CRBA: only the composite inertias of the bodies from the
 /// first non-actuated one on are needed, because a body's descendants all come after it in
 /// the topological order. Uses `data.composite` as scratch. kg m².
-pub(super) fn non_actuated_block_after_fk<T: Real>(model: &Model, data: &mut Data<T>) -> Matrix2<T> {
+pub(crate) fn non_actuated_block_after_fk<T: Real>(model: &Model, data: &mut Data<T>) -> Matrix2<T> {
     check_data(model, data);
     let is_na = |coord: usize| NON_ACTUATED.contains(&coord);
     let n = model.bodies.len();

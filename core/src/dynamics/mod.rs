@@ -49,6 +49,7 @@ mod rnea;
 mod tangent;
 mod underactuated;
 
+pub(crate) use crba::non_actuated_block_after_fk;
 pub use crba::{crba, crba_after_fk, mass_matrix_and_bias, non_actuated_rows_after_fk};
 pub use energy::{GrappleEnergy, grapple_energy};
 pub use rnea::{bias, gravity, rnea};

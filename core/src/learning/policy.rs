@@ -311,9 +311,8 @@ impl ControlPolicy {
             Horizon::Steps(n) => (n, None),
             Horizon::UntilGoal { tolerance, cap } => (cap, Some(tolerance)),
         };
-        let reached = |data: &mut Data, x: &State| {
-            tolerance.is_some_and(|tol| tol.holds(&goal.measure(model, data, x)))
-        };
+        let reached =
+            |data: &mut Data, x: &State| tolerance.is_some_and(|tol| goal.reached(model, data, x, &tol));
         let u_max = model.limits.acceleration;
         let mut x = *x0;
         let (q, qd) = split_state(&x);

@@ -4,6 +4,7 @@
 
 pub mod goals;
 pub mod ilqr;
+pub mod settle_bound;
 pub mod swing;
 pub mod validation;
 pub mod vpsto;

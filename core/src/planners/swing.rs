@@ -32,7 +32,10 @@
 //! fixed base (the other bodies' kinematics and RNEA terms computed once, bit for bit the
 //! general dynamics), and the verdict [`SwingReplay::collision_free`] checks the tail's
 //! later points with the grapple's crane bodies alone (the others are where they were at
-//! its first point, which is checked in full).
+//! its first point, which is checked in full). Before integrating the tail, every verdict
+//! tries a certificate that no configuration the settling grapple can reach with its energy
+//! touches the scene ([`super::settle_bound`]); the report of [`SwingReplay::replay`]
+//! always integrates it.
 //!
 //! **Swing angle.** The angle from plumb of the grapple axis (DH frame 8's z-axis, which
 //! points straight down at `q5 = π/2 − q2 − q3`, `q6 = π/2`) with deviations
@@ -44,6 +47,7 @@
 //! joints: 0 for a grapple at rest, whatever its equilibrium offset.
 
 use super::Trajectory;
+use super::settle_bound::settling_clear;
 #[cfg(test)]
 use super::validation::points_collision_free;
 use super::validation::{
@@ -428,20 +432,49 @@ impl SwingReplay {
         if !collision_free_dense(model, checker, &trajectory) {
             return false;
         }
-        let Ok((settling, _, _)) = self.settle(model, &trajectory) else { return false };
+        self.settling_verdict(model, checker, &trajectory)
+    }
+
+    /// The settling tail's verdict after the swinging motion `trajectory`: its first point
+    /// (every crane body), then the certificate that no configuration the settling grapple
+    /// can reach touches the scene ([`settling_clear`]); only where that cannot be shown,
+    /// the tail is integrated and checked ([`Self::tail_collision_free`]). `true` on the
+    /// certificate means the exact settling is clear for good (by at least 1 mm); the
+    /// integrated tail, within about 1e-6 rad of it, then passes its own check too (unit test
+    /// `settling_certificate_is_sound`, `tests/swing.rs`), so the verdict is the replay's.
+    fn settling_verdict(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        trajectory: &Trajectory,
+    ) -> bool {
+        let (q_end, _, qd_rest) = rest_at_end(trajectory);
+        if !checker.collision_free(model, &mut self.data, &q_end) {
+            return false;
+        }
+        let first = first_non_actuated_body(model).unwrap_or(0);
+        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        if settling_clear(model, checker, &mut self.data, &q_end, &qd_rest, &grapple) {
+            return true;
+        }
+        let Ok((settling, _, _)) = self.settle(model, trajectory) else { return false };
         self.tail_collision_free(model, checker, &settling)
     }
 
     /// The dense verdict of `traj` as planned and the swing-aware one, together:
-    /// `(collision_free_dense(traj), collision_free_dense(traj) && self.collision_free(traj))`,
-    /// the second `false` without a replay where the first is. The two dense checks look
-    /// at the same times (the swinging trajectory has the plan's sampling), and at each
-    /// time the swinging configuration has the plan's actuated joints, bit for bit
-    /// ([`Trajectory::sample`] interpolates each joint on its own): the bodies before the
-    /// grapple's subtree are where they are in the plan, their pairs give the answer they
-    /// gave there (checked first: the plan's verdict needs every pair anyway), and only the
-    /// grapple's crane bodies are checked on the swinging configuration, on the subtree's
-    /// kinematics alone. The settling tail as in [`Self::collision_free`].
+    /// `(collision_free_dense(traj), collision_free_dense(traj) && self.collision_free(traj))`.
+    /// The two dense checks look at the same times (the swinging trajectory has the plan's
+    /// sampling), and at each time the swinging configuration has the plan's actuated
+    /// joints, bit for bit ([`Trajectory::sample`] interpolates each joint on its own): the
+    /// bodies before the grapple's subtree are where they are in the plan, their pairs give
+    /// the answer they gave there (the plan's verdict checks every pair anyway), and only
+    /// the grapple's crane bodies are checked on the swinging configuration. The settling
+    /// tail as in [`Self::collision_free`].
+    ///
+    /// Independent work runs on two cores ([`crate::par::join`]): the plan's check beside
+    /// the swing's integration, then the grapple's check of the swinging motion beside the
+    /// settling tail. Each verdict is that of the serial checks; a plan that collides as
+    /// planned costs the swing's integration in CPU, not in wall time.
     pub fn verdicts(
         &mut self,
         model: &Model,
@@ -451,44 +484,21 @@ impl SwingReplay {
         if traj.is_empty() {
             return (collision_free_dense(model, checker, traj), false);
         }
-        // The swing is integrated only as far as the checked times need it, so that a plan
-        // that collides as planned costs no more than its own check up to the collision.
-        let mut swing = self.swing_start(model, traj).ok().map(|(passive, out, y)| (passive, out, y, 0usize));
-        let first = first_non_actuated_body(model).unwrap_or(0);
-        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
-        let mut data = Data::new(model);
-        let n = MIN_VALIDATION_POINTS.max(traj.len());
-        let (duration, last) = (traj.duration(), traj.len() - 1);
-        for i in 0..n {
-            let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
-            if !checker.collision_free(model, &mut data, &traj.sample(t).0) {
-                return (false, false);
-            }
-            let Some((passive, out, y, done)) = &mut swing else { continue };
-            // `Trajectory::sample(t)` reads samples ⌊t/dt⌋ and the one after it.
-            let need = ((t / traj.dt).clamp(0.0, last as f64).floor() as usize + 1).min(last);
-            while *done < need {
-                match self.swing_interval(model, traj, *passive, *done, y) {
-                    Ok(next) => *y = next,
-                    Err(_) => break,
-                }
-                *done += 1;
-                set_passive(&mut out.q[*done], &mut out.qd[*done], y);
-            }
-            if *done < need {
-                swing = None;
-                continue;
-            }
-            let q = out.sample(t).0;
-            forward_kinematics_from(model, &mut data, &q, first);
-            if !checker.collision_free_bodies_after_fk(model, &data, &q, &grapple) {
-                swing = None;
-            }
+        let mut plan_checker = checker.clone();
+        let (planned, swung) = crate::par::join(
+            || collision_free_dense(model, &mut plan_checker, traj),
+            || self.swing(model, traj),
+        );
+        if !planned {
+            return (false, false);
         }
-        let Some((_, swung, _, done)) = swing else { return (true, false) };
-        debug_assert_eq!(done, last);
-        let Ok((settling, _, _)) = self.settle(model, &swung) else { return (true, false) };
-        (true, self.tail_collision_free(model, checker, &settling))
+        let Ok(swung) = swung else { return (true, false) };
+        let mut motion_checker = checker.clone();
+        let (motion, tail) = crate::par::join(
+            || grapple_collision_free_dense(model, &mut motion_checker, &swung),
+            || self.settling_verdict(model, checker, &swung),
+        );
+        (true, motion && tail)
     }
 
     /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
@@ -509,8 +519,7 @@ impl SwingReplay {
         if check_input(traj).is_err() || self.passive_model(model, traj) != PassiveModel::Discrete {
             return false;
         }
-        let Ok((settling, _, _)) = self.settle(model, traj) else { return false };
-        self.tail_collision_free(model, checker, &settling)
+        self.settling_verdict(model, checker, traj)
     }
 
     /// `points_collision_free(settling, tail_points(settling))`, the verdict of the
@@ -730,6 +739,24 @@ fn tail_points(settling: &Trajectory) -> usize {
     MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len())
 }
 
+/// The grapple's part of `collision_free_dense(swung)`: the pairs of the crane bodies on
+/// the grapple's subtree, at the same points. For a swinging trajectory whose plan passed
+/// its own dense check (same actuated joints at every point), this is the swinging
+/// motion's dense verdict: the other bodies' pairs are the plan's.
+fn grapple_collision_free_dense(model: &Model, checker: &mut CollisionChecker, swung: &Trajectory) -> bool {
+    let first = first_non_actuated_body(model).unwrap_or(0);
+    let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+    let mut data = Data::new(model);
+    let n = MIN_VALIDATION_POINTS.max(swung.len());
+    let duration = swung.duration();
+    (0..n).all(|i| {
+        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        let q = swung.sample(t).0;
+        forward_kinematics(model, &mut data, &q);
+        checker.collision_free_bodies_after_fk(model, &data, &q, &grapple)
+    })
+}
+
 fn at_ts(model: &Model, dt: f64) -> bool {
     (dt - model.sampling_time).abs() <= 1e-9 * model.sampling_time
 }
@@ -894,6 +921,76 @@ mod tests {
             }
         }
         assert!(free > 5 && colliding > 5, "{free} free, {colliding} colliding");
+    }
+
+    /// The settling certificate is sound and useful: where it holds, the integrated tail
+    /// (20 s, not stopped at settling) keeps at least its margin to the scene, and so does
+    /// every configuration sampled at random (over the whole turn of q5, q6) whose
+    /// potential is within the state's kinetic energy of its own; it holds on many of the
+    /// deflected swinging states near the wall, the truck and the ground and fails on some.
+    #[test]
+    fn settling_certificate_is_sound() {
+        use crate::kinematics::potential_energy;
+        use crate::planners::settle_bound::{CLEAR_MARGIN_M, settling_clear};
+        let model = Model::default_crane();
+        let settings = SwingSettings { settle_energy: 0.0, settle_cap_s: 20.0, ..Default::default() };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let pendulum = model.bodies_moved_by(NON_ACTUATED[0]);
+        let first = first_non_actuated_body(&model).unwrap();
+        let (mut certified, mut refused, mut sampled) = (0, 0, 0);
+        for (k, scenario) in
+            [Scenario::wall(2.0), Scenario::none(), Scenario::wall(3.0)].into_iter().enumerate()
+        {
+            let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+            let mut replay = SwingReplay::with_settings(&model, settings);
+            let mut data = Data::new(&model);
+            for traj in deflected_states(&model, 40, 200 + k as u64) {
+                let (q, _, qd) = rest_at_end(&traj);
+                if !checker.collision_free(&model, &mut data, &q)
+                    || !settling_clear(&model, &mut checker, &mut data, &q, &qd, &grapple)
+                {
+                    refused += 1;
+                    continue;
+                }
+                certified += 1;
+                // The grapple bodies' smallest signed distance at a configuration.
+                let grapple_min = |checker: &mut CollisionChecker, data: &mut Data, q: &JointVector| {
+                    checker
+                        .signed_distances(&model, data, q)
+                        .iter()
+                        .filter(|p| grapple.contains(&p.body))
+                        .map(|p| p.distance)
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let (settling, _, _) = replay.settle(&model, &traj).unwrap();
+                for q1 in &settling.q {
+                    let min = grapple_min(&mut checker, &mut data, q1);
+                    assert!(min >= CLEAR_MARGIN_M, "tail clearance {min} m");
+                }
+                // The energy's sublevel set, sampled.
+                let d = crba(&model, &mut data, &q);
+                let [i5, i6] = NON_ACTUATED;
+                let (w5, w6) = (qd[i5], qd[i6]);
+                let kinetic =
+                    0.5 * (d[(i5, i5)] * w5 * w5 + 2.0 * d[(i5, i6)] * w5 * w6 + d[(i6, i6)] * w6 * w6);
+                forward_kinematics(&model, &mut data, &q);
+                let v_now = potential_energy(&model, &data, &pendulum);
+                for _ in 0..300 {
+                    let mut q1 = q;
+                    q1[i5] += rng.random_range(-PI..PI);
+                    q1[i6] += rng.random_range(-PI..PI);
+                    forward_kinematics(&model, &mut data, &q1);
+                    if potential_energy(&model, &data, &pendulum) - v_now > kinetic {
+                        continue;
+                    }
+                    sampled += 1;
+                    let min = grapple_min(&mut checker, &mut data, &q1);
+                    assert!(min >= CLEAR_MARGIN_M, "{min} m at a reachable {q1:?}");
+                }
+            }
+        }
+        assert!(certified > 20 && refused > 5 && sampled > 200, "{certified} / {refused} / {sampled}");
     }
 
     #[test]

@@ -42,13 +42,18 @@ pub struct HybridSettings {
     /// iLQR hybrid: horizon (steps) and iteration cap of the short AL-iLQR solve from there.
     pub tail_steps: usize,
     pub tail_iterations: usize,
-    /// iLQR hybrid: after a successful short solve, up to `tail_tries − 1` more from
-    /// rollout states `tail_back` steps earlier each, while they succeed; the shortest plan.
+    /// iLQR hybrid: at most `tail_tries` short solves: after one that succeeds the next
+    /// starts `tail_back` steps earlier (while they succeed), after one that fails (with
+    /// none succeeded yet) `tail_back` steps later; the shortest plan.
     pub tail_back: usize,
     pub tail_tries: usize,
     /// iLQR hybrid: roll the control net out only until the near tolerance (the short
     /// solve's start; its warm start is zero beyond), else for the horizon in effect.
     pub rollout_to_near: bool,
+    /// iLQR hybrid: the first short solve starts where its tail would end at the MPC's
+    /// horizon (`ilqr.horizon − tail_steps`) when that is before the near state; the near
+    /// state only if it fails.
+    pub arrive_by_horizon: bool,
 }
 
 impl Default for HybridSettings {
@@ -57,11 +62,12 @@ impl Default for HybridSettings {
         HybridSettings {
             refine: RefineOptions::default(),
             near_scale: 8.0,
-            tail_steps: 20,
+            tail_steps: 40,
             tail_iterations: 10,
             tail_back: 8,
             tail_tries: 2,
             rollout_to_near: true,
+            arrive_by_horizon: true,
         }
     }
 }
@@ -130,8 +136,16 @@ fn passes_model(model: &Model, checker: &CollisionChecker, traj: &Trajectory, sw
         return passes(model, checker, traj, swing_aware);
     }
     let mut c = checker.clone();
-    collision_free_dense(model, &mut c, traj)
-        && (!swing_aware || replay.settling_collision_free(model, &mut c, traj))
+    if !swing_aware {
+        return collision_free_dense(model, &mut c, traj);
+    }
+    // The motion's check and the settling's simulation are independent: on two cores.
+    let mut tail_checker = checker.clone();
+    let (motion, settling) = crate::par::join(
+        || collision_free_dense(model, &mut c, traj),
+        || replay.settling_collision_free(model, &mut tail_checker, traj),
+    );
+    motion && settling
 }
 
 /// The goal tolerance `t` scaled by `f` (the energy by `f²`).
@@ -166,7 +180,7 @@ fn short_solve(
     let t = mpc.tolerance;
     let near = near_tolerance(&t, h.near_scale);
     let state = |k: usize| join_state(&rollout.q[k], &rollout.qd[k]);
-    let k_near = (0..rollout.len()).find(|&k| near.holds(&goal.measure(model, &mut data, &state(k))))?;
+    let k_near = (0..rollout.len()).find(|&k| goal.reached(model, &mut data, &state(k), &near))?;
     let n = h.tail_steps.max(1);
     let mut ilqr = mpc.ilqr;
     ilqr.horizon = n;
@@ -187,7 +201,7 @@ fn short_solve(
         };
         let mut x = state(k);
         for u in &solver.us {
-            if t.holds(&goal.measure(model, data, &x)) {
+            if goal.reached(model, data, &x, &t) {
                 return Some(out);
             }
             let u = crate::model::ActuatedVector::from_fn(|i, _| u[i].clamp(-u_max[i], u_max[i]));
@@ -197,20 +211,30 @@ fn short_solve(
             out.qd.push(qd);
             out.u.as_mut().expect("controls").push(u);
         }
-        t.holds(&goal.measure(model, data, &x)).then_some(out)
+        goal.reached(model, data, &x, &t).then_some(out)
     };
-    // The near state first, then earlier ones `tail_back` steps apart while they succeed
-    // (an earlier start usually arrives earlier); the shortest plan.
+    // The near state first. While tails succeed, earlier starts `tail_back` steps apart (an
+    // earlier start usually arrives earlier); while none has, later ones (nearer the goal,
+    // easier to reach); at most `tail_tries` solves. The shortest plan.
     let mut best: Option<Trajectory> = None;
-    for i in 0..h.tail_tries.max(1) {
-        let Some(k) = k_near.checked_sub(i * h.tail_back) else { break };
-        match tail_from(k, &mut data) {
+    // With `arrive_by_horizon`, first from the state whose tail ends at the MPC's horizon
+    // (where the cold MPC's plans arrive), if that is before the near state.
+    let k_first = if h.arrive_by_horizon { k_near.min(mpc.ilqr.horizon.saturating_sub(n)) } else { k_near };
+    let mut k = Some(k_first);
+    let tries = h.tail_tries.max(1);
+    for i in 0..tries {
+        let Some(at) = k.filter(|&at| at < rollout.len()) else { break };
+        match tail_from(at, &mut data) {
             Some(p) => {
                 if best.as_ref().is_none_or(|b| p.len() < b.len()) {
                     best = Some(p);
                 }
+                k = at.checked_sub(h.tail_back);
             }
-            None => break,
+            None if best.is_some() => break,
+            // Before the near state: halfway to it, the near state itself on the last try.
+            None if at < k_near => k = Some(if i + 2 >= tries { k_near } else { (at + k_near).div_ceil(2) }),
+            None => k = Some(at + h.tail_back),
         }
         if h.tail_back == 0 {
             break;
@@ -373,7 +397,7 @@ pub(super) fn oc_hybrid(
         let last = rollout.trajectory.len() - 1;
         let x = crate::dynamics::join_state(&rollout.trajectory.q[last], &rollout.trajectory.qd[last]);
         let goal = crate::planners::ilqr::GoalCheck::new(model, goal_qa);
-        s.tolerance.holds(&goal.measure(model, &mut crate::model::Data::new(model), &x))
+        goal.reached(model, &mut crate::model::Data::new(model), &x, &s.tolerance)
     };
     if at_goal && passes_model(model, &checker, &rollout.trajectory, h.refine.swing_aware) {
         let why = format!("the control net's rollout reached the goal in {guess_steps} steps, validated");
