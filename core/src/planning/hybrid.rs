@@ -43,8 +43,10 @@ pub struct HybridSettings {
     pub tail_steps: usize,
     pub tail_iterations: usize,
     /// iLQR hybrid: at most `tail_tries` short solves: after one that succeeds the next
-    /// starts `tail_back` steps earlier (while they succeed), after one that fails (with
-    /// none succeeded yet) `tail_back` steps later; the shortest plan.
+    /// starts `tail_back` steps earlier (while they succeed); after one that fails with none
+    /// succeeded yet, one from before the near state goes halfway to it (to the near state
+    /// itself on the last try), one from the near state or later `tail_back` steps later;
+    /// the shortest plan.
     pub tail_back: usize,
     pub tail_tries: usize,
     /// iLQR hybrid: roll the control net out only until the near tolerance (the short
@@ -158,12 +160,15 @@ fn near_tolerance(t: &crate::planners::ilqr::GoalTolerance, f: f64) -> crate::pl
     }
 }
 
-/// The iLQR hybrid's short solve: from the first state of the control net's `rollout`
-/// within the goal tolerance scaled by `h.near_scale`, AL-iLQR over `h.tail_steps` steps
-/// (at most `h.tail_iterations` iterations) warm-started with the rollout's controls from
-/// there; its controls (clamped to the limits) applied to the model until the goal
-/// tolerance holds. The rollout up to that state followed by the applied tail, and the
-/// iterations; `None` where no rollout state is near or the tail does not reach the goal.
+/// The iLQR hybrid's short solve: from a state of the control net's `rollout` — the first
+/// within the goal tolerance scaled by `h.near_scale`, or with `h.arrive_by_horizon` the one
+/// `h.tail_steps` before the MPC's horizon where that comes first — AL-iLQR over
+/// `h.tail_steps` steps (at most `h.tail_iterations` iterations) warm-started with the
+/// rollout's controls from there; its controls (clamped to the limits) applied to the model
+/// until the goal tolerance holds; further starts as [`HybridSettings::tail_tries`] says.
+/// The rollout up to the start followed by the applied tail of the shortest plan, and the
+/// iterations of all solves; `None` where no rollout state is near or no tail reaches the
+/// goal.
 fn short_solve(
     model: &Model,
     scene: &crate::scene::Scene,
@@ -229,15 +234,16 @@ fn short_solve(
                 if best.as_ref().is_none_or(|b| p.len() < b.len()) {
                     best = Some(p);
                 }
+                if h.tail_back == 0 {
+                    break;
+                }
                 k = at.checked_sub(h.tail_back);
             }
             None if best.is_some() => break,
             // Before the near state: halfway to it, the near state itself on the last try.
             None if at < k_near => k = Some(if i + 2 >= tries { k_near } else { (at + k_near).div_ceil(2) }),
+            None if h.tail_back == 0 => break,
             None => k = Some(at + h.tail_back),
-        }
-        if h.tail_back == 0 {
-            break;
         }
     }
     best.map(|b| (b, iterations))

@@ -155,8 +155,7 @@ impl Spline {
     pub fn new(knots: DMatrix<f64>) -> Self {
         let mut knot_vel = DMatrix::zeros(knots.nrows(), knots.ncols());
         for j in 0..knots.ncols() {
-            let col: Vec<f64> = knots.column(j).iter().copied().collect();
-            knot_vel.column_mut(j).copy_from_slice(&knot_velocities(&col));
+            knot_vel.column_mut(j).copy_from_slice(&knot_velocities(knots.column(j).as_slice()));
         }
         Spline { knots, knot_vel }
     }
@@ -186,9 +185,9 @@ impl Spline {
         let d = self.dof();
         let (mut q, mut dq, mut ddq) = (DVector::zeros(d), DVector::zeros(d), DVector::zeros(d));
         for j in 0..d {
-            let p: Vec<f64> = self.knots.column(j).iter().copied().collect();
-            let v: Vec<f64> = self.knot_vel.column(j).iter().copied().collect();
-            let (a, b, c) = eval_scalar(&p, &v, s);
+            // Columns of the column-major matrices are contiguous: no copies.
+            let (a, b, c) =
+                eval_scalar(self.knots.column(j).as_slice(), self.knot_vel.column(j).as_slice(), s);
             q[j] = a;
             dq[j] = b;
             ddq[j] = c;
@@ -214,9 +213,8 @@ impl Spline {
         let n = self.knots.nrows();
         let (mut t_v, mut t_a2): (f64, f64) = (0.0, 0.0);
         for j in 0..self.dof() {
-            let p: Vec<f64> = self.knots.column(j).iter().copied().collect();
-            let v: Vec<f64> = self.knot_vel.column(j).iter().copied().collect();
-            let at = |s: f64| eval_scalar(&p, &v, s);
+            let (p, v) = (self.knots.column(j), self.knot_vel.column(j));
+            let at = |s: f64| eval_scalar(p.as_slice(), v.as_slice(), s);
             for i in 0..n - 1 {
                 let (s0, s1) = (i as f64 / (n - 1) as f64, (i + 1) as f64 / (n - 1) as f64);
                 let (_, v0, a0) = at(s0);
@@ -388,9 +386,13 @@ pub fn crane_trajectory(spline: &Spline, duration: f64, dt: f64, hanging: &Hangi
     let mut qd = Vec::with_capacity(steps + 1);
     for i in 0..=steps {
         let s = i as f64 / steps as f64;
-        let (p, dp, _) = spline.eval(s);
-        let qa = ActuatedVector::from_iterator(p.iter().copied());
-        let va = ActuatedVector::from_iterator(dp.iter().map(|x| x * inv_t));
+        // `spline.eval(s)` joint by joint, without its vectors.
+        let (mut qa, mut va) = (ActuatedVector::zeros(), ActuatedVector::zeros());
+        for j in 0..NA {
+            let (p, dp, _) =
+                eval_scalar(spline.knots.column(j).as_slice(), spline.knot_vel.column(j).as_slice(), s);
+            (qa[j], va[j]) = (p, dp * inv_t);
+        }
         q.push(hanging.configuration(&qa));
         qd.push(assemble(&va, -va[1] - va[2], 0.0));
     }
