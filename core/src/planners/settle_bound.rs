@@ -17,10 +17,11 @@
 //! cell's lower bound.
 //!
 //! The certificate is about the exact dynamics. The settling tail that
-//! [`super::swing::SwingReplay`] integrates is RK4 with 20 ms steps, within about 1e-6 rad
-//! of the exact motion over a tail (tests/swing.rs measures the motion's error); the
-//! clearance margin [`CLEAR_MARGIN_M`] (1 mm) is three orders of magnitude above what such
-//! an error moves a grapple point, and the energy budget carries a 1 % slack.
+//! [`super::swing::SwingReplay`] integrates is RK4 with 20 ms steps (ωh ≈ 0.06; over a
+//! plan's motion 3e-7 rad from 64 steps per interval, tests/swing.rs), so its error over a
+//! tail stays orders of magnitude below the 3e-4 rad that would move a grapple point 3 m from
+//! the pivot by the clearance margin [`CLEAR_MARGIN_M`] (1 mm); the energy budget carries a
+//! 1 % slack.
 
 use crate::collision::CollisionChecker;
 use crate::dynamics::{first_non_actuated_body, non_actuated_block_after_fk};

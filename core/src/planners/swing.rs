@@ -440,8 +440,9 @@ impl SwingReplay {
     /// can reach touches the scene ([`settling_clear`]); only where that cannot be shown,
     /// the tail is integrated and checked ([`Self::tail_collision_free`]). `true` on the
     /// certificate means the exact settling is clear for good (by at least 1 mm); the
-    /// integrated tail, within about 1e-6 rad of it, then passes its own check too (unit test
-    /// `settling_certificate_is_sound`, `tests/swing.rs`), so the verdict is the replay's.
+    /// integrated tail, far closer to it than that millimetre, then passes its own check
+    /// too (unit test `settling_certificate_is_sound`, `tests/swing.rs`), so the verdict is
+    /// the replay's.
     fn settling_verdict(
         &mut self,
         model: &Model,
