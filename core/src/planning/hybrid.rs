@@ -66,7 +66,7 @@ impl Default for HybridSettings {
             near_scale: 8.0,
             tail_steps: 40,
             tail_iterations: 10,
-            tail_back: 8,
+            tail_back: 0,
             tail_tries: 2,
             rollout_to_near: true,
             arrive_by_horizon: true,
