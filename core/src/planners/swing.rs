@@ -453,8 +453,7 @@ impl SwingReplay {
         if !checker.collision_free(model, &mut self.data, &q_end) {
             return false;
         }
-        let first = first_non_actuated_body(model).unwrap_or(0);
-        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        let grapple = grapple_bodies(model, checker);
         if settling_clear(model, checker, &mut self.data, &q_end, &qd_rest, &grapple) {
             return true;
         }
@@ -544,7 +543,7 @@ impl SwingReplay {
             return false;
         }
         let first = first_non_actuated_body(model).unwrap_or(0);
-        let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+        let grapple = grapple_bodies(model, checker);
         forward_kinematics(model, &mut self.tail_data, &settling.q[0]);
         (1..n).all(|i| {
             let q = settling.sample(time(i)).0;
@@ -740,13 +739,19 @@ fn tail_points(settling: &Trajectory) -> usize {
     MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len())
 }
 
+/// The crane bodies of `checker` fixed to the grapple's subtree (the model bodies from
+/// the first passive joint's on): the only ones that move while the crane is at rest.
+fn grapple_bodies(model: &Model, checker: &CollisionChecker) -> Vec<usize> {
+    let first = first_non_actuated_body(model).unwrap_or(0);
+    checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>())
+}
+
 /// The grapple's part of `collision_free_dense(swung)`: the pairs of the crane bodies on
 /// the grapple's subtree, at the same points. For a swinging trajectory whose plan passed
 /// its own dense check (same actuated joints at every point), this is the swinging
 /// motion's dense verdict: the other bodies' pairs are the plan's.
 fn grapple_collision_free_dense(model: &Model, checker: &mut CollisionChecker, swung: &Trajectory) -> bool {
-    let first = first_non_actuated_body(model).unwrap_or(0);
-    let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+    let grapple = grapple_bodies(model, checker);
     let mut data = Data::new(model);
     let n = MIN_VALIDATION_POINTS.max(swung.len());
     let duration = swung.duration();
@@ -943,7 +948,7 @@ mod tests {
             [Scenario::wall(2.0), Scenario::none(), Scenario::wall(3.0)].into_iter().enumerate()
         {
             let mut checker = CollisionChecker::new(&model, &scenario.scene());
-            let grapple = checker.crane_bodies_on(&(first..model.bodies.len()).collect::<Vec<_>>());
+            let grapple = grapple_bodies(&model, &checker);
             let mut replay = SwingReplay::with_settings(&model, settings);
             let mut data = Data::new(&model);
             for traj in deflected_states(&model, 40, 200 + k as u64) {

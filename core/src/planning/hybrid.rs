@@ -44,9 +44,8 @@ pub struct HybridSettings {
     pub tail_iterations: usize,
     /// iLQR hybrid: at most `tail_tries` short solves: after one that succeeds the next
     /// starts `tail_back` steps earlier (while they succeed); after one that fails with none
-    /// succeeded yet, one from before the near state goes halfway to it (to the near state
-    /// itself on the last try), one from the near state or later `tail_back` steps later;
-    /// the shortest plan.
+    /// succeeded yet, one from before the near state is followed by the near state, one
+    /// from the near state or later by the state `tail_back` steps later; the shortest plan.
     pub tail_back: usize,
     pub tail_tries: usize,
     /// iLQR hybrid: roll the control net out only until the near tolerance (the short
@@ -226,8 +225,7 @@ fn short_solve(
     // (where the cold MPC's plans arrive), if that is before the near state.
     let k_first = if h.arrive_by_horizon { k_near.min(mpc.ilqr.horizon.saturating_sub(n)) } else { k_near };
     let mut k = Some(k_first);
-    let tries = h.tail_tries.max(1);
-    for i in 0..tries {
+    for _ in 0..h.tail_tries.max(1) {
         let Some(at) = k.filter(|&at| at < rollout.len()) else { break };
         match tail_from(at, &mut data) {
             Some(p) => {
@@ -240,8 +238,8 @@ fn short_solve(
                 k = at.checked_sub(h.tail_back);
             }
             None if best.is_some() => break,
-            // Before the near state: halfway to it, the near state itself on the last try.
-            None if at < k_near => k = Some(if i + 2 >= tries { k_near } else { (at + k_near).div_ceil(2) }),
+            // A start before the near state failed: the near state next.
+            None if at < k_near => k = Some(k_near),
             None if h.tail_back == 0 => break,
             None => k = Some(at + h.tail_back),
         }

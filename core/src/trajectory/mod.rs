@@ -180,14 +180,18 @@ impl Spline {
         self.knots.ncols()
     }
 
+    /// Joint `j`'s entry of [`Self::eval`], without its vectors.
+    pub fn eval_joint(&self, j: usize, s: f64) -> (f64, f64, f64) {
+        // Columns of the column-major matrices are contiguous: no copies.
+        eval_scalar(self.knots.column(j).as_slice(), self.knot_vel.column(j).as_slice(), s)
+    }
+
     /// Position, phase velocity and phase acceleration at phase `s`.
     pub fn eval(&self, s: f64) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
         let d = self.dof();
         let (mut q, mut dq, mut ddq) = (DVector::zeros(d), DVector::zeros(d), DVector::zeros(d));
         for j in 0..d {
-            // Columns of the column-major matrices are contiguous: no copies.
-            let (a, b, c) =
-                eval_scalar(self.knots.column(j).as_slice(), self.knot_vel.column(j).as_slice(), s);
+            let (a, b, c) = self.eval_joint(j, s);
             q[j] = a;
             dq[j] = b;
             ddq[j] = c;
@@ -213,8 +217,7 @@ impl Spline {
         let n = self.knots.nrows();
         let (mut t_v, mut t_a2): (f64, f64) = (0.0, 0.0);
         for j in 0..self.dof() {
-            let (p, v) = (self.knots.column(j), self.knot_vel.column(j));
-            let at = |s: f64| eval_scalar(p.as_slice(), v.as_slice(), s);
+            let at = |s: f64| self.eval_joint(j, s);
             for i in 0..n - 1 {
                 let (s0, s1) = (i as f64 / (n - 1) as f64, (i + 1) as f64 / (n - 1) as f64);
                 let (_, v0, a0) = at(s0);
@@ -386,11 +389,9 @@ pub fn crane_trajectory(spline: &Spline, duration: f64, dt: f64, hanging: &Hangi
     let mut qd = Vec::with_capacity(steps + 1);
     for i in 0..=steps {
         let s = i as f64 / steps as f64;
-        // `spline.eval(s)` joint by joint, without its vectors.
         let (mut qa, mut va) = (ActuatedVector::zeros(), ActuatedVector::zeros());
         for j in 0..NA {
-            let (p, dp, _) =
-                eval_scalar(spline.knots.column(j).as_slice(), spline.knot_vel.column(j).as_slice(), s);
+            let (p, dp, _) = spline.eval_joint(j, s);
             (qa[j], va[j]) = (p, dp * inv_t);
         }
         q.push(hanging.configuration(&qa));
