@@ -106,8 +106,9 @@ fn constraint_gradients_match_central_differences() {
 }
 
 /// Rows with zero multipliers whose pair is farther apart than the margin are culled
-/// (bounding-box test instead of GJK): they must be exactly the inactive ones, with a
-/// value that bounds the exact one from above and stays negative.
+/// (bounding-box test instead of GJK), and zero-multiplier rows that are inactive by their
+/// exact distance get no gradient: both must be inactive rows, with a value that bounds the
+/// exact one from above and stays negative.
 #[test]
 fn culled_collision_rows_are_inactive_upper_bounds() {
     let model = Model::default_crane();
@@ -354,6 +355,56 @@ fn deferred_shift_then_solve_equals_incremental_shift() {
     let (ra, rb) = (a.solve_with(2, 1), b.solve_with(2, 1));
     assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
     assert_eq!(ra.max_violation.to_bits(), rb.max_violation.to_bits());
+    assert_eq!(a.xs, b.xs);
+    assert_eq!(a.us, b.us);
+}
+
+/// `solve_until` stops at the first iterate its predicate accepts: that iterate is the one
+/// `solve_with` reaches with as many iterations, the violation it reports (computed in the
+/// line search, the relinearisation left out) is that of the relinearised iterate, and a
+/// solve continued from there is the uninterrupted one.
+#[test]
+fn solve_until_stops_at_the_first_good_enough_iterate() {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let x0 = start_state(&model);
+    let guess = lift_swing_guess(&model, &x0, &goal, 80);
+    let fresh = || {
+        let mut s = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
+        s.initialize(&x0, guess.clone());
+        s
+    };
+    // A predicate that holds at once: no iteration.
+    let mut a = fresh();
+    let r = a.solve_until(150, 12, |xs, _| xs.len() == 81);
+    assert_eq!((r.stop.kind, r.iterations), (StopKind::GoalReached, 0));
+    assert_eq!(a.us, guess);
+    // Good enough on its 4th question (the start and three accepted iterates).
+    let (mut a, mut b) = (fresh(), fresh());
+    let (mut asked, mut seen) = (0, Vec::new());
+    let r = a.solve_until(150, 12, |xs, v| {
+        asked += 1;
+        seen.push((xs.to_vec(), v));
+        asked == 4
+    });
+    assert_eq!(r.stop.kind, StopKind::GoalReached, "{:?}", r.stop);
+    assert_eq!(asked, 4);
+    let rb = b.solve_with(r.iterations, 12);
+    assert_eq!(rb.iterations, r.iterations);
+    assert_eq!(a.xs, b.xs);
+    assert_eq!(a.us, b.us);
+    let (last_xs, last_v) = seen.pop().unwrap();
+    assert_eq!(last_xs, a.xs, "the predicate saw the accepted iterate");
+    assert_eq!(last_v.to_bits(), b.max_violation().to_bits());
+    assert_eq!(r.max_violation.to_bits(), b.max_violation().to_bits());
+    assert_eq!(a.max_violation().to_bits(), b.max_violation().to_bits());
+    a.ensure_linearized();
+    assert_eq!(a.max_violation().to_bits(), b.max_violation().to_bits());
+    assert!(seen.iter().all(|(_, v)| v.is_finite() && *v >= 0.0));
+    // Continued, both give the same iterates.
+    let (ra, rb) = (a.solve_with(5, 3), b.solve_with(5, 3));
+    assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
     assert_eq!(a.xs, b.xs);
     assert_eq!(a.us, b.us);
 }

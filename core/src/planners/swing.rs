@@ -942,7 +942,6 @@ mod tests {
         let settings = SwingSettings { settle_energy: 0.0, settle_cap_s: 20.0, ..Default::default() };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let pendulum = model.bodies_moved_by(NON_ACTUATED[0]);
-        let first = first_non_actuated_body(&model).unwrap();
         let (mut certified, mut refused, mut sampled) = (0, 0, 0);
         for (k, scenario) in
             [Scenario::wall(2.0), Scenario::none(), Scenario::wall(3.0)].into_iter().enumerate()

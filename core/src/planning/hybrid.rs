@@ -55,6 +55,11 @@ pub struct HybridSettings {
     /// horizon (`ilqr.horizon − tail_steps`) when that is before the near state; the near
     /// state only if it fails.
     pub arrive_by_horizon: bool,
+    /// iLQR hybrid: a short solve stops at the first iterate that keeps every constraint
+    /// within the solver's tolerance and reaches the goal tolerance
+    /// ([`crate::planners::ilqr::AlIlqr::solve_until`]) instead of also lowering the cost
+    /// until it converges.
+    pub tail_stop_early: bool,
 }
 
 impl Default for HybridSettings {
@@ -69,6 +74,7 @@ impl Default for HybridSettings {
             tail_tries: 2,
             rollout_to_near: true,
             arrive_by_horizon: true,
+            tail_stop_early: true,
         }
     }
 }
@@ -181,6 +187,7 @@ fn short_solve(
     let us = rollout.u.as_ref()?;
     let goal = GoalCheck::new(model, goal_qa);
     let mut data = crate::model::Data::new(model);
+    let mut scratch = crate::model::Data::new(model);
     let t = mpc.tolerance;
     let near = near_tolerance(&t, h.near_scale);
     let state = |k: usize| join_state(&rollout.q[k], &rollout.qd[k]);
@@ -196,7 +203,14 @@ fn short_solve(
         let guess =
             (0..n).map(|i| us.get(k + i).copied().unwrap_or_else(crate::model::ActuatedVector::zeros));
         solver.initialize(&state(k), guess.collect());
-        iterations += solver.solve_with(h.tail_iterations, ilqr.max_outer).iterations;
+        // Done once the iterate keeps every constraint and reaches the goal tolerance.
+        let tol = ilqr.constraint_tolerance;
+        let reaches = |xs: &[crate::dynamics::State], violation: f64| {
+            h.tail_stop_early
+                && violation <= tol
+                && xs.iter().any(|x| goal.reached(model, &mut scratch, x, &t))
+        };
+        iterations += solver.solve_until(h.tail_iterations, ilqr.max_outer, reaches).iterations;
         let mut out = Trajectory {
             dt: rollout.dt,
             q: rollout.q[..=k].to_vec(),

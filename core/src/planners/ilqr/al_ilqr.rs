@@ -144,7 +144,15 @@ pub struct SolveReport {
 
 /// Outcome of one iLQR iteration.
 enum Step {
-    Accepted { old: f64, new: f64, max_step: f64 },
+    Accepted {
+        old: f64,
+        new: f64,
+        max_step: f64,
+    },
+    /// Accepted, and the caller's `good_enough` holds for the new iterate.
+    GoodEnough {
+        violation: f64,
+    },
     Rejected,
     Failed,
 }
@@ -177,6 +185,11 @@ pub struct AlIlqr<'m> {
     rho: f64,
     cand_x: Vec<State>,
     cand_u: Vec<ActuatedVector>,
+    /// Largest constraint value max(c, 0) of the last candidate rolled out.
+    cand_violation: f64,
+    /// The largest constraint value of an iterate accepted without relinearisation (a
+    /// [`Step::GoodEnough`]), until the next linearisation.
+    unlinearized_violation: Option<f64>,
     /// The linearisation (`a`, `b`, `rows`) is out of date after [`Self::shift_deferred`].
     stale: bool,
     /// Row values of one candidate stage (line search).
@@ -214,6 +227,8 @@ impl<'m> AlIlqr<'m> {
             rho: settings.regularization_initial,
             cand_x: Vec::new(),
             cand_u: Vec::new(),
+            cand_violation: 0.0,
+            unlinearized_violation: None,
             stale: false,
             scratch_values: Vec::new(),
             lower_rest: Vec::new(),
@@ -233,7 +248,14 @@ impl<'m> AlIlqr<'m> {
         assert_eq!(us.len(), n, "control guess must have horizon length");
         self.us = us;
         self.xs = rollout(self.model, &mut self.data, x0, &self.us);
-        self.rows = vec![Vec::new(); n + 1];
+        // Row buffers of a previous start are kept (their rows are rewritten in place); new
+        // ones get the capacity of a full stage at once instead of growing row by row.
+        let full = self.constraints.num_state() + Constraints::num_control();
+        self.rows.resize_with(n + 1, Vec::new);
+        for rows in &mut self.rows {
+            rows.clear();
+            rows.reserve(full);
+        }
         self.lambda.clear();
         self.stale = false;
         self.linearize_all();
@@ -343,12 +365,44 @@ impl<'m> AlIlqr<'m> {
 
     /// Solve with at most `max_iterations` iLQR iterations and `max_outer` dual updates.
     pub fn solve_with(&mut self, max_iterations: usize, max_outer: usize) -> SolveReport {
+        self.solve_until(max_iterations, max_outer, |_, _| false)
+    }
+
+    /// [`Self::solve_with`] that also stops, with [`StopKind::GoalReached`], as soon as
+    /// `good_enough(states, violation)` holds for the current iterate's states `x_0..x_N`
+    /// and its largest constraint value max(c, 0) — checked at the start and for every
+    /// accepted step (before its relinearisation, which is then left to whoever needs it
+    /// next). For a caller that needs a plan that keeps the constraints and reaches a goal
+    /// region, not the optimum: the iterations that would only lower the cost further are
+    /// left out.
+    pub fn solve_until(
+        &mut self,
+        max_iterations: usize,
+        max_outer: usize,
+        mut good_enough: impl FnMut(&[State], f64) -> bool,
+    ) -> SolveReport {
         self.ensure_linearized();
         let s = self.settings;
         let mut iterations = 0;
         let mut inner_costs = Vec::new();
         let mut outer = 0;
-        let stop = loop {
+        let enough = |iterations: usize, outer: usize, violation: f64| StopReason {
+            kind: StopKind::GoalReached,
+            detail: format!(
+                "good enough after {iterations} iterations, {outer} outer, max violation {violation:.2e}"
+            ),
+        };
+        if good_enough(&self.xs, self.max_violation()) {
+            return SolveReport {
+                iterations,
+                outer_iterations: outer,
+                cost: self.objective(),
+                max_violation: self.max_violation(),
+                inner_costs,
+                stop: enough(0, 0, self.max_violation()),
+            };
+        }
+        let stop = 'solve: loop {
             outer += 1;
             let mut costs = vec![self.al_cost_current()];
             let mut inner_done = false;
@@ -358,13 +412,17 @@ impl<'m> AlIlqr<'m> {
                     break;
                 }
                 iterations += 1;
-                match self.iterate() {
+                match self.iterate(&mut good_enough) {
                     Step::Accepted { old, new, max_step } => {
                         costs.push(new);
                         if (old - new) <= s.cost_tolerance * new.abs().max(1e-3) || max_step < 1e-5 {
                             inner_done = true;
                             break;
                         }
+                    }
+                    Step::GoodEnough { violation } => {
+                        inner_costs.push(costs);
+                        break 'solve enough(iterations, outer, violation);
                     }
                     Step::Rejected => {}
                     Step::Failed => {
@@ -415,7 +473,8 @@ impl<'m> AlIlqr<'m> {
 
     /// Largest constraint value max(c, 0) of the current iterate.
     pub fn max_violation(&self) -> f64 {
-        self.rows.iter().flatten().fold(0.0, |m, r| m.max(r.value))
+        self.unlinearized_violation
+            .unwrap_or_else(|| self.rows.iter().flatten().fold(0.0, |m, r| m.max(r.value)))
     }
 
     /// The most violated constraint of the current iterate: `(stage, row, value)` (row

@@ -157,7 +157,8 @@ impl Constraints {
     /// row whose multiplier is zero and whose pair's bounding boxes are farther apart than
     /// the margin is inactive whatever the exact distance: it contributes nothing to the
     /// augmented Lagrangian or its derivatives. Such a row gets the cheap upper bound
-    /// `margin − aabb_gap` (< 0) as its value and no gradient instead of a GJK query.
+    /// `margin − aabb_gap` (< 0) as its value and no gradient instead of a GJK query; a
+    /// zero-multiplier row whose exact value is `≤ 0` (inactive too) gets no gradient.
     pub fn state_rows(
         &mut self,
         model: &Model,
@@ -254,12 +255,15 @@ impl Constraints {
             let margin =
                 if self.truck_pair[i] { self.settings.truck_margin } else { self.settings.collision_margin };
             let gap = self.checker.aabb_gap_at_update(body, obstacle);
-            if gap > margin && lambda.get(i).is_none_or(|&l| l == 0.0) {
+            let unweighted = lambda.get(i).is_none_or(|&l| l == 0.0);
+            if gap > margin && unweighted {
                 rows.push_row(margin - gap, &[]);
                 continue;
             }
             let p = self.checker.pair_at_update(body, obstacle);
-            if !jacobian {
+            // An inactive row (`c ≤ 0`, `λ = 0`) needs its exact value (the line search
+            // compares it with the next iterate's) but no gradient.
+            if !jacobian || (margin - p.distance <= 0.0 && unweighted) {
                 rows.push_row(margin - p.distance, &[]);
                 continue;
             }

@@ -8,8 +8,11 @@ use web_time::Instant;
 
 impl AlIlqr<'_> {
     /// One iLQR iteration: backward pass (raising ρ until Q_uu + ρI is positive definite),
-    /// backtracking forward pass, and on acceptance relinearisation.
-    pub(super) fn iterate(&mut self) -> Step {
+    /// backtracking forward pass, and on acceptance relinearisation — unless `good_enough`
+    /// holds for the accepted iterate (its states, its largest constraint value): then
+    /// [`Step::GoodEnough`], the linearisation left out of date (remade by whoever needs
+    /// it next, see [`AlIlqr::ensure_linearized`]).
+    pub(super) fn iterate(&mut self, good_enough: &mut dyn FnMut(&[State], f64) -> bool) -> Step {
         let s = self.settings;
         self.profile.iterations += 1;
         let t0 = Instant::now();
@@ -46,6 +49,11 @@ impl AlIlqr<'_> {
                 std::mem::swap(&mut self.xs, &mut self.cand_x);
                 std::mem::swap(&mut self.us, &mut self.cand_u);
                 let max_step = self.ff.iter().fold(0.0f64, |m, d| m.max(d.amax())) * alpha;
+                if good_enough(&self.xs, self.cand_violation) {
+                    self.stale = true;
+                    self.unlinearized_violation = Some(self.cand_violation);
+                    return Step::GoodEnough { violation: self.cand_violation };
+                }
                 self.linearize_all();
                 let new = self.al_cost_current();
                 self.rho = (self.rho / s.regularization_factor).max(s.regularization_min);
@@ -79,8 +87,8 @@ impl AlIlqr<'_> {
         }
     }
 
-    /// Roll out `u = ū + α d + K (x − x̄)` into the candidate buffers; returns its AL cost,
-    /// or ∞ once the stages so far plus [`Self::lower_bounds`] of the rest exceed `bound`
+    /// Roll out `u = ū + α d + K (x − x̄)` into the candidate buffers (and its largest
+    /// constraint value max(c, 0) into `cand_violation`); returns its AL cost, or ∞ once the stages so far plus [`Self::lower_bounds`] of the rest exceed `bound`
     /// (the candidate cannot be accepted then: its cost would be above `bound`).
     fn forward(&mut self, alpha: f64, bound: f64) -> f64 {
         let n = self.settings.horizon;
@@ -88,6 +96,7 @@ impl AlIlqr<'_> {
         self.cand_u.resize(n, ActuatedVector::zeros());
         self.cand_x[0] = self.xs[0];
         let mut total = 0.0;
+        self.cand_violation = 0.0;
         let mut values = std::mem::take(&mut self.scratch_values);
         let nc = self.constraints.num_collision();
         for k in 0..=n {
@@ -113,6 +122,7 @@ impl AlIlqr<'_> {
                     }
                 }
             }
+            self.cand_violation = values.iter().fold(self.cand_violation, |m, &c| m.max(c));
             total += self.stage_cost(k, &x, &u) + self.al_terms_of(k, values.iter().copied());
             if !total.is_finite() || total + self.lower_rest[k + 1] > bound {
                 total = f64::INFINITY;

@@ -88,6 +88,7 @@ impl AlIlqr<'_> {
     /// Jacobians of the dynamics and constraint rows with gradients along the iterate.
     pub(super) fn linearize_all(&mut self) {
         let t0 = Instant::now();
+        self.unlinearized_violation = None;
         let n = self.settings.horizon;
         let stages = n + 1;
         self.a.resize(stages, StateMatrix::identity());
