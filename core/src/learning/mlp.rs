@@ -72,7 +72,7 @@ pub struct Dense {
 
 impl Dense {
     /// `y = W x + b`, then ReLU if `relu`.
-    #[inline]
+    #[inline(always)]
     fn apply(&self, x: &[f32], y: &mut [f32], relu: bool) {
         debug_assert_eq!(x.len(), self.inputs);
         for ((yo, row), &b) in y.iter_mut().zip(self.weight.chunks_exact(self.inputs)).zip(&self.bias) {
@@ -86,6 +86,7 @@ impl Dense {
     /// `apply` on `rows` samples stored row after row in `x` (`[rows, in]`) into `y`
     /// (`[rows, out]`). Each weight row is used for all samples while it is in cache; the
     /// sums are the same as `apply`'s, bit for bit.
+    #[inline(always)]
     fn apply_rows(&self, x: &[f32], y: &mut [f32], rows: usize, relu: bool) {
         for (o, (row, &b)) in self.weight.chunks_exact(self.inputs).zip(&self.bias).enumerate() {
             for s in 0..rows {
@@ -175,6 +176,27 @@ impl Mlp {
     /// (`[rows, outputs]`); equal bit for bit to `rows` single-sample passes.
     pub(crate) fn forward_block(&self, y: &mut [f32], rows: usize, ws: &mut Workspace) {
         assert_eq!(y.len(), rows * self.arch.outputs, "network output length");
+        struct Op<'a> {
+            mlp: &'a Mlp,
+            y: &'a mut [f32],
+            rows: usize,
+            ws: &'a mut Workspace,
+        }
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                self.mlp.forward_block_kernel(self.y, self.rows, self.ws);
+            }
+        }
+        pulp::Arch::new().dispatch(Op { mlp: self, y, rows, ws });
+    }
+
+    /// [`Self::forward_block`]'s arithmetic, inlined into the function `pulp` compiled for
+    /// the machine's SIMD level (wider registers for the same per-lane operations: no
+    /// fused multiply-adds, so the same bits on every level).
+    #[inline(always)]
+    fn forward_block_kernel(&self, y: &mut [f32], rows: usize, ws: &mut Workspace) {
         let last = self.dense.len() - 1;
         let (mut cur, mut next) = (&mut ws.a, &mut ws.b);
         let mut n = self.arch.inputs;
@@ -189,9 +211,27 @@ impl Mlp {
         }
     }
 
-    /// Forward pass of the sample already in `ws`'s input buffer.
+    /// Forward pass of the sample already in `ws`'s input buffer (dispatched like
+    /// [`Self::forward_block`]).
     pub(crate) fn forward_from_workspace(&self, y: &mut [f32], ws: &mut Workspace) {
         assert_eq!(y.len(), self.arch.outputs, "network output length");
+        struct Op<'a> {
+            mlp: &'a Mlp,
+            y: &'a mut [f32],
+            ws: &'a mut Workspace,
+        }
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                self.mlp.forward_kernel(self.y, self.ws);
+            }
+        }
+        pulp::Arch::new().dispatch(Op { mlp: self, y, ws });
+    }
+
+    #[inline(always)]
+    fn forward_kernel(&self, y: &mut [f32], ws: &mut Workspace) {
         let last = self.dense.len() - 1;
         let (mut cur, mut next) = (&mut ws.a, &mut ws.b);
         let mut n = self.arch.inputs;
@@ -209,7 +249,7 @@ impl Mlp {
 
 /// Dot product with eight independent partial sums, so the compiler can keep them in
 /// SIMD registers (a single running sum would pin it to one scalar chain).
-#[inline]
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));

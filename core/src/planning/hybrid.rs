@@ -218,12 +218,17 @@ fn short_solve(
             u: Some(us[..k].to_vec()),
         };
         let mut x = state(k);
-        for u in &solver.us {
+        // While no control is clamped, the applied states are the solver's own (the same
+        // steps of the model from the same state): taken as they are.
+        let mut as_solved = true;
+        for (i, u) in solver.us.iter().enumerate() {
             if goal.reached(model, data, &x, &t) {
                 return Some(out);
             }
-            let u = crate::model::ActuatedVector::from_fn(|i, _| u[i].clamp(-u_max[i], u_max[i]));
-            x = step(model, data, &x, &u);
+            let clamped = crate::model::ActuatedVector::from_fn(|i, _| u[i].clamp(-u_max[i], u_max[i]));
+            as_solved &= clamped == *u;
+            let u = clamped;
+            x = if as_solved { solver.xs[i + 1] } else { step(model, data, &x, &u) };
             let (q, qd) = split_state(&x);
             out.q.push(q);
             out.qd.push(qd);

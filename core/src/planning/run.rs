@@ -305,11 +305,25 @@ pub fn network_for(
             let kind = obstacles.kind_name();
             let (name, bytes) =
                 shipped(policy, kind).ok_or(PlanError::NoShippedNetwork { policy: policy.name(), kind })?;
-            let net =
-                Network::from_bytes(bytes).map_err(|source| PlanError::ShippedNetwork { name, source })?;
-            Ok((net, format!("shipped:{name}")))
+            Ok((parsed_shipped(name, bytes)?, format!("shipped:{name}")))
         }
     }
+}
+
+/// The shipped network `name` parsed from its embedded `bytes`, once per process: parsing
+/// and checking a file (≈ 0.2 ms) would otherwise be part of every plan's compute time,
+/// which a net that stays loaded does not pay. A copy of the parsed network.
+fn parsed_shipped(name: &'static str, bytes: &'static [u8]) -> Result<Network, PlanError> {
+    use std::sync::{Mutex, OnceLock};
+    static PARSED: OnceLock<Mutex<Vec<(&'static str, Network)>>> = OnceLock::new();
+    let parsed = PARSED.get_or_init(Mutex::default);
+    let mut parsed = parsed.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, net)) = parsed.iter().find(|(n, _)| *n == name) {
+        return Ok(net.clone());
+    }
+    let net = Network::from_bytes(bytes).map_err(|source| PlanError::ShippedNetwork { name, source })?;
+    parsed.push((name, net.clone()));
+    Ok(net)
 }
 
 /// Run `planner` on `problem`. `control` lets a caller cancel the experts and watch their

@@ -82,15 +82,23 @@ impl GoalCheck {
         GoalDistance { position, velocity, energy, gripper }
     }
 
-    /// `tolerance.holds(&self.measure(model, data, x))`, with the joint measures first:
-    /// the grapple energy and the gripper position are only computed for a state within
-    /// the joint tolerances.
+    /// `tolerance.holds(&self.measure(model, data, x))`, the cheapest measures first: the
+    /// gripper position (one forward kinematics) only for a state within the joint
+    /// tolerances, the grapple energy (a Newton solve for the hanging equilibrium) only
+    /// where the gripper is within its tolerance too.
     pub fn reached(&self, model: &Model, data: &mut Data, x: &State, tolerance: &GoalTolerance) -> bool {
         let (q, qd) = split_state(x);
-        if (q - self.goal_q).amax() > tolerance.position || qd.amax() > tolerance.velocity {
+        // Each measure `<=` its tolerance, as in `holds` (a NaN measure fails).
+        let joints = (q - self.goal_q).amax() <= tolerance.position && qd.amax() <= tolerance.velocity;
+        if !joints {
             return false;
         }
-        tolerance.holds(&self.measure(model, data, x))
+        forward_kinematics(model, data, &q);
+        let gripper = (gripper_position(model, data) - self.goal_gripper).norm() <= tolerance.gripper;
+        if !gripper {
+            return false;
+        }
+        grapple_energy(model, data, &q, &qd).normalized <= tolerance.energy
     }
 }
 
