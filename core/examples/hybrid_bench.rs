@@ -6,7 +6,8 @@
 //! LIST: planners separated by commas (`vpsto,vpsto-hybrid`; `vpsto-swing` is swing-aware
 //! VP-STO). The environment variable `HYBRIDS` may hold a JSON list of
 //! [`craneplan::planning::HybridSettings`] (missing fields: defaults): every hybrid of the
-//! list then runs once per entry, named `<hybrid>#<i>`, all against the same cold runs.
+//! list then runs once per entry, named `<hybrid>#<i>`, all against the same cold runs;
+//! `HYBRID_NETWORK` may name a network file to use instead of the shipped one.
 //!
 //! Problem `k` is problem `k` of a data-set spec with the given seed (trees: a new layout
 //! every 10 goals). Per planner: median compute time, median duration, dense and
@@ -60,6 +61,14 @@ fn main() {
     let mut tallies: Vec<Tally> = planners.iter().map(|_| Tally::default()).collect();
     let mut ratios: Vec<(Vec<f64>, Vec<f64>)> = planners.iter().map(|_| (Vec::new(), Vec::new())).collect();
     let none = RunControl::default();
+    // `HYBRID_NETWORK=<file>`: that network instead of the shipped one (loaded once).
+    let loaded = std::env::var("HYBRID_NETWORK").ok().map(|path| {
+        let net =
+            craneplan::learning::network::Network::load(std::path::Path::new(&path)).expect("HYBRID_NETWORK");
+        (net, path)
+    });
+    let network =
+        || loaded.as_ref().map_or(NetworkChoice::Shipped, |(net, path)| NetworkChoice::Loaded(net, path));
     eprintln!("k,planner,compute_s,duration_s,dense_free,swing_free,source,generations");
     for k in 0..count {
         let Some(sampled) = spec.problem(&model, k) else { continue };
@@ -81,7 +90,7 @@ fn main() {
                 }
                 n => n.parse().unwrap(),
             };
-            let o = match plan(&model, planner, &problem, &settings, NetworkChoice::Shipped, &none) {
+            let o = match plan(&model, planner, &problem, &settings, network(), &none) {
                 Ok(o) => o,
                 Err(e) => {
                     eprintln!("{k},{name},error,{e}");
