@@ -99,20 +99,28 @@ pub enum HybridStage {
     Shortened,
     /// The repair: VP-STO's repair search, or the MPC warm-started from the rollout.
     Repaired,
+    /// VP-STO hybrid: a blend of the guess and the shortened candidate (their repair failed).
+    Blended,
     /// The cold expert.
     Fallback,
 }
 
 impl HybridStage {
-    /// Every stage, in the order a hybrid tries them.
-    pub const ALL: [HybridStage; 4] =
-        [HybridStage::Guess, HybridStage::Shortened, HybridStage::Repaired, HybridStage::Fallback];
+    /// Every stage, in the order of the reports.
+    pub const ALL: [HybridStage; 5] = [
+        HybridStage::Guess,
+        HybridStage::Shortened,
+        HybridStage::Repaired,
+        HybridStage::Blended,
+        HybridStage::Fallback,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             HybridStage::Guess => "guess",
             HybridStage::Shortened => "shortened",
             HybridStage::Repaired => "repaired",
+            HybridStage::Blended => "blended",
             HybridStage::Fallback => "fallback",
         }
     }
@@ -297,6 +305,7 @@ pub(super) fn vpsto_hybrid(
     let refined_stage = match r.stage {
         RefineStage::Guess => HybridStage::Guess,
         RefineStage::Shortened => HybridStage::Shortened,
+        RefineStage::Blended => HybridStage::Blended,
         RefineStage::Repaired | RefineStage::Failed => HybridStage::Repaired,
     };
     let details = |source, stage, validated, fallback_iterations, duration, cost| PlanDetails::VpstoHybrid {

@@ -33,6 +33,11 @@ pub struct RefineOptions {
     /// VP-STO hybrid: generation cap of the repair search (stops at the first candidate
     /// that passes the validation) where neither the shortened plan nor the guess passes.
     pub repair_generations: usize,
+    /// VP-STO hybrid: where the shortened candidate and its repair fail, the blends
+    /// `x₀ + α (x_s − x₀)` of the guess `x₀` and the shortened candidate `x_s` (whitened
+    /// coordinates, `α = (blends − i) / (blends + 1)`, nearest the shortened one first) are
+    /// validated before the guess itself; the first that passes is returned.
+    pub blends: usize,
     /// Validate with the swing-aware replay as well as the dense check (both hybrids; the
     /// VP-STO hybrid's fallback then runs swing-aware too).
     pub swing_aware: bool,
@@ -49,6 +54,7 @@ impl Default for RefineOptions {
             stall_tolerance: 1e-3,
             eval_points: 40,
             repair_generations: 30,
+            blends: 3,
             swing_aware: true,
         }
     }
@@ -64,6 +70,9 @@ pub enum RefineStage {
     Guess,
     /// The repair search's first candidate that passed the validation.
     Repaired,
+    /// A blend of the guess and the shortened candidate (see [`RefineOptions::blends`]),
+    /// validated: the shortened candidate and its repair failed.
+    Blended,
     /// Nothing passed: the repair search's best candidate, with its failing validation.
     Failed,
 }
@@ -270,7 +279,18 @@ pub fn refine_from_with(
     let converged = |why: String| StopReason::new(StopKind::Converged, why);
     let guess_first = shortened.is_none();
     let order: Vec<(Vec<f64>, RefineStage)> = match shortened {
-        Some(xb) => vec![(xb, RefineStage::Shortened), (x0.clone(), RefineStage::Guess)],
+        Some(xb) => {
+            let n = opts.blends;
+            let blend = |i: usize| {
+                let a = (n - i) as f64 / (n + 1) as f64;
+                let x: Vec<f64> = x0.iter().zip(&xb).map(|(g, s)| g + a * (s - g)).collect();
+                (x, RefineStage::Blended)
+            };
+            let mut order = vec![(xb.clone(), RefineStage::Shortened)];
+            order.extend((0..n).map(blend));
+            order.push((x0.clone(), RefineStage::Guess));
+            order
+        }
         None => vec![(x0.clone(), RefineStage::Guess)],
     };
     for (i, (x, stage)) in order.into_iter().enumerate() {
@@ -282,6 +302,9 @@ pub fn refine_from_with(
             let why = match stage {
                 RefineStage::Shortened => {
                     format!("shortened in {shorten_generations} generations, validated")
+                }
+                RefineStage::Blended => {
+                    "a blend of the guess and the shortened candidate passed the validation".to_string()
                 }
                 _ => "the guess passed the validation".to_string(),
             };
