@@ -65,7 +65,7 @@ split=(--split "${SPLIT:-$([ "$size" = thesis ] && echo auto || echo rows)}")
 # Sizes: training trajectories per expert, test problems, goals per tree layout, epochs.
 epochs=() grid_small=""
 case "$size" in
-shipped) n_vp=2000 n_oc=2000 n_test=1500 n_trees=3000 ;;
+shipped) n_vp=2000 n_oc=2000 n_test=1500 n_trees=20250 ;;
 thesis) n_vp=18000 n_oc=18000 n_test=1500 n_trees=140000
     [ "$scenario" = wall ] && n_vp=58000 n_oc=58000 ;;
 quick) n_vp=40 n_oc=20 n_test=20 n_trees=40 epochs=(--epochs 2) grid_small=1 ;;
@@ -191,16 +191,6 @@ if want seeds; then
     [ "$scenario" = trees ] || cells+=("oc:$oc_train:$oc_tune:$oc_test:control:3:128:${oc_epochs[*]:-}")
     for cell in "${cells[@]}"; do
         IFS=: read -r tag train tune test policy layers width ep <<<"$cell"
-        if [ "$scenario" = trees ] && [ "$size" = shipped ]; then
-            # The shipped trees net was trained on the first 9 of the 12 shards.
-            sub=$out/seeds/trees-train-shards0-8
-            mkdir -p "$sub"
-            for i in 0 1 2 3 4 5 6 7 8; do
-                f=$(printf 'shard-%05d.safetensors' "$i")
-                ln -sfn "$(realpath "$train/$f")" "$sub/$f"
-            done
-            train=$sub
-        fi
         for seed in 1 2 3; do
             m=$out/seeds/$tag-seed$seed.safetensors
             # shellcheck disable=SC2086

@@ -308,15 +308,22 @@ fn mpc_reaches_goal_behind_the_wall_without_collision() {
     assert_eq!(v.max_position_violation, 0.0);
 }
 
+/// The crane, a 1.5 m wall, a sampled goal behind it and the start state: the problem of the
+/// warm-start and shift tests.
+fn wall_problem() -> (Model, Scene, ActuatedVector, State) {
+    let model = Model::default_crane();
+    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
+    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
+    let x0 = start_state(&model);
+    (model, scene, goal, x0)
+}
+
 /// After a shift to exactly the predicted state the solver's states are the rollout of the
 /// shifted controls (the reuse of the old rollout is exact), and the profile counts the
 /// solve's iterations.
 #[test]
 fn shift_to_the_prediction_equals_a_fresh_rollout() {
-    let model = Model::default_crane();
-    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
-    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
-    let x0 = start_state(&model);
+    let (model, scene, goal, x0) = wall_problem();
     let mut s = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
     s.initialize(&x0, lift_swing_guess(&model, &x0, &goal, 80));
     let r = s.solve_with(4, 2);
@@ -336,10 +343,7 @@ fn shift_to_the_prediction_equals_a_fresh_rollout() {
 /// (relinearisation of the new stages only) bit for bit.
 #[test]
 fn deferred_shift_then_solve_equals_incremental_shift() {
-    let model = Model::default_crane();
-    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
-    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
-    let x0 = start_state(&model);
+    let (model, scene, goal, x0) = wall_problem();
     let mut a = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());
     a.initialize(&x0, lift_swing_guess(&model, &x0, &goal, 80));
     a.solve_with(6, 2);
@@ -365,10 +369,7 @@ fn deferred_shift_then_solve_equals_incremental_shift() {
 /// solve continued from there is the uninterrupted one.
 #[test]
 fn solve_until_stops_at_the_first_good_enough_iterate() {
-    let model = Model::default_crane();
-    let scene = Scene::new(&Obstacles::Wall { height: 1.5 });
-    let goal = GoalSampler::new(&model, &scene, 3).sample().unwrap();
-    let x0 = start_state(&model);
+    let (model, scene, goal, x0) = wall_problem();
     let guess = lift_swing_guess(&model, &x0, &goal, 80);
     let fresh = || {
         let mut s = AlIlqr::new(&model, &scene, &goal, IlqrSettings::default());

@@ -71,21 +71,10 @@ pub struct Dense {
 }
 
 impl Dense {
-    /// `y = W x + b`, then ReLU if `relu`.
-    #[inline(always)]
-    fn apply(&self, x: &[f32], y: &mut [f32], relu: bool) {
-        debug_assert_eq!(x.len(), self.inputs);
-        for ((yo, row), &b) in y.iter_mut().zip(self.weight.chunks_exact(self.inputs)).zip(&self.bias) {
-            let v = dot(row, x) + b;
-            *yo = if relu { v.max(0.0) } else { v };
-        }
-    }
-}
-
-impl Dense {
-    /// `apply` on `rows` samples stored row after row in `x` (`[rows, in]`) into `y`
-    /// (`[rows, out]`). Each weight row is used for all samples while it is in cache; the
-    /// sums are the same as `apply`'s, bit for bit.
+    /// `y = W x + b` (then ReLU if `relu`) on `rows` samples stored row after row in `x`
+    /// (`[rows, in]`) into `y` (`[rows, out]`). Each weight row is used for all samples while
+    /// it is in cache; each sample's sums are [`dot`]'s, so a block gives the bits of its rows
+    /// one by one.
     #[inline(always)]
     fn apply_rows(&self, x: &[f32], y: &mut [f32], rows: usize, relu: bool) {
         for (o, (row, &b)) in self.weight.chunks_exact(self.inputs).zip(&self.bias).enumerate() {
@@ -211,39 +200,11 @@ impl Mlp {
         }
     }
 
-    /// Forward pass of the sample already in `ws`'s input buffer (dispatched like
-    /// [`Self::forward_block`]).
+    /// Forward pass of the sample already in `ws`'s input buffer: [`Self::forward_block`]
+    /// of one row (its input buffer is the single sample's).
     pub(crate) fn forward_from_workspace(&self, y: &mut [f32], ws: &mut Workspace) {
         assert_eq!(y.len(), self.arch.outputs, "network output length");
-        struct Op<'a> {
-            mlp: &'a Mlp,
-            y: &'a mut [f32],
-            ws: &'a mut Workspace,
-        }
-        impl pulp::WithSimd for Op<'_> {
-            type Output = ();
-            #[inline(always)]
-            fn with_simd<S: pulp::Simd>(self, _: S) {
-                self.mlp.forward_kernel(self.y, self.ws);
-            }
-        }
-        pulp::Arch::new().dispatch(Op { mlp: self, y, ws });
-    }
-
-    #[inline(always)]
-    fn forward_kernel(&self, y: &mut [f32], ws: &mut Workspace) {
-        let last = self.dense.len() - 1;
-        let (mut cur, mut next) = (&mut ws.a, &mut ws.b);
-        let mut n = self.arch.inputs;
-        for (i, d) in self.dense.iter().enumerate() {
-            if i == last {
-                d.apply(&cur[..n], y, false);
-            } else {
-                d.apply(&cur[..n], &mut next[..d.outputs], true);
-                n = d.outputs;
-                std::mem::swap(&mut cur, &mut next);
-            }
-        }
+        self.forward_block(y, 1, ws);
     }
 }
 
