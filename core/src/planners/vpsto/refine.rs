@@ -237,8 +237,8 @@ pub fn refine_from_with(
         }
     }
 
-    // 2. The shortened candidate, else a repair from it; without one the guess, else a
-    //    repair from the guess; the guess where the repair of the shortened one fails.
+    // 2. The shortened candidate, else a repair from it, else its blends with the guess,
+    //    else the guess; without a shortened candidate the guess, else a repair from it.
     let repair = |from: &[f64]| -> (Option<Checked>, Vec<f64>, usize, StopReason) {
         let mut phases = space.basis.phases.clone();
         phases.extend(colliding_phases(model, checker, &space.spline(from), hanging, 1000));
