@@ -195,7 +195,6 @@ fn short_solve(
     let us = rollout.u.as_ref()?;
     let goal = GoalCheck::new(model, goal_qa);
     let mut data = crate::model::Data::new(model);
-    let mut scratch = crate::model::Data::new(model);
     let t = mpc.tolerance;
     let near = near_tolerance(&t, h.near_scale);
     let state = |k: usize| join_state(&rollout.q[k], &rollout.qd[k]);
@@ -214,9 +213,7 @@ fn short_solve(
         // Done once the iterate keeps every constraint and reaches the goal tolerance.
         let tol = ilqr.constraint_tolerance;
         let reaches = |xs: &[crate::dynamics::State], violation: f64| {
-            h.tail_stop_early
-                && violation <= tol
-                && xs.iter().any(|x| goal.reached(model, &mut scratch, x, &t))
+            h.tail_stop_early && violation <= tol && xs.iter().any(|x| goal.reached(model, data, x, &t))
         };
         iterations += solver.solve_until(h.tail_iterations, ilqr.max_outer, reaches).iterations;
         let mut out = Trajectory {

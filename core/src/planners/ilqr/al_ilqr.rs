@@ -392,17 +392,10 @@ impl<'m> AlIlqr<'m> {
                 "good enough after {iterations} iterations, {outer} outer, max violation {violation:.2e}"
             ),
         };
-        if good_enough(&self.xs, self.max_violation()) {
-            return SolveReport {
-                iterations,
-                outer_iterations: outer,
-                cost: self.objective(),
-                max_violation: self.max_violation(),
-                inner_costs,
-                stop: enough(0, 0, self.max_violation()),
-            };
-        }
         let stop = 'solve: loop {
+            if outer == 0 && good_enough(&self.xs, self.max_violation()) {
+                break enough(0, 0, self.max_violation());
+            }
             outer += 1;
             let mut costs = vec![self.al_cost_current()];
             let mut inner_done = false;
