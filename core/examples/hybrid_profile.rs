@@ -1,6 +1,7 @@
 //! The hybrid planners alone (no metrics, no cold expert) on the problems `hybrid_bench`
 //! draws, for a profiler: `hybrid_profile <none|wall|trees> <count> [seed] [planner] [repeats]`.
-//! Prints the median compute time.
+//! Prints the median compute time. `HYBRID_SKIP=k1,k2,…` leaves those problems out (e.g.
+//! the fallbacks, whose seconds would otherwise fill a profile of the common path).
 
 mod common;
 
@@ -17,9 +18,12 @@ fn main() {
     let repeats: usize = args.get(5).map_or(1, |s| s.parse().expect("repeats"));
     let model = Model::default_crane();
     let none = RunControl::default();
+    let skip: Vec<usize> = std::env::var("HYBRID_SKIP")
+        .map(|s| s.split(',').map(|k| k.trim().parse().expect("HYBRID_SKIP: problem numbers")).collect())
+        .unwrap_or_default();
     let mut times = Vec::new();
     for _ in 0..repeats {
-        for k in 0..count {
+        for k in (0..count).filter(|k| !skip.contains(k)) {
             let Some(sampled) = spec.problem(&model, k) else { continue };
             let Ok(problem) = Problem::new(&model, sampled.scenario, None, sampled.goal) else { continue };
             let settings = PlannerSettings::seeded(spec.expert_seed(k));

@@ -27,15 +27,17 @@
 //! [`SwingSettings::settle_energy`]) or for at most [`SwingSettings::settle_cap_s`]; with
 //! the crane at rest the grapple energy can only fall (friction), so the first time below
 //! the threshold is the settling time. Motion and settling tail are both checked densely
-//! for collisions with [`dense_clearance`]; the motion also gets the full [`validate`].
+//! for collisions with [`super::validation::dense_clearance`] (the tail at every sample and
+//! every interval's midpoint); the motion also gets the full [`validate`].
 //! With the crane at rest only the grapple's subtree moves: the tail is integrated on a
 //! fixed base (the other bodies' kinematics and RNEA terms computed once, bit for bit the
 //! general dynamics), and the verdict [`SwingReplay::collision_free`] checks the tail's
 //! later points with the grapple's crane bodies alone (the others are where they were at
-//! its first point, which is checked in full). Before integrating the tail, every verdict
-//! tries a certificate that no configuration the settling grapple can reach with its energy
-//! touches the scene ([`super::settle_bound`]); the report of [`SwingReplay::replay`]
-//! always integrates it.
+//! its first point, which is checked in full), as the tail is integrated, stopping at the
+//! first collision. Before integrating the tail, and again each time its energy has
+//! halved, every verdict tries a certificate that no configuration the settling grapple
+//! can reach with its energy touches the scene ([`super::settle_bound`]) and stops where it
+//! holds; the report of [`SwingReplay::replay`] always integrates the whole tail.
 //!
 //! **Swing angle.** The angle from plumb of the grapple axis (DH frame 8's z-axis, which
 //! points straight down at `q5 = π/2 − q2 − q3`, `q6 = π/2`) with deviations
@@ -48,10 +50,8 @@
 
 use super::Trajectory;
 use super::settle_bound::settling_clear;
-#[cfg(test)]
-use super::validation::points_collision_free;
 use super::validation::{
-    Clearance, MIN_VALIDATION_POINTS, Validation, collision_free_dense, dense_clearance, validate,
+    Clearance, MIN_VALIDATION_POINTS, Validation, clearance_at, collision_free_dense, validate,
 };
 use crate::collision::CollisionChecker;
 #[cfg(test)]
@@ -294,14 +294,8 @@ impl SwingReplay {
         let validation = validate(model, checker, &trajectory, goal_qa);
         let (settling, settle_time_s, final_energy) = self.settle(model, &trajectory)?;
 
-        let tail: Clearance = dense_clearance(
-            model,
-            checker,
-            &mut self.data,
-            &settling,
-            tail_points(&settling),
-            &mut |_, _| {},
-        );
+        let points = (0..tail_point_count(settling.len())).map(|i| tail_point(&settling, i));
+        let tail: Clearance = clearance_at(model, checker, &mut self.data, points, &mut |_, _| {});
         let hanging = self.hanging.get_or_insert_with(|| HangingOffset::new(model));
         let max_swing_rad = trajectory
             .q
@@ -335,6 +329,22 @@ impl SwingReplay {
         model: &Model,
         trajectory: &Trajectory,
     ) -> Result<(Trajectory, Option<f64>, f64), SwingError> {
+        let (settling, settle_time_s, final_energy, _) =
+            self.settle_with(model, trajectory, |_, _, _| None)?;
+        Ok((settling, settle_time_s, final_energy))
+    }
+
+    /// [`Self::settle`], showing `visit` every sample of the tail as it is integrated (the
+    /// tail so far, its newest sample last, and the normalised energy there) with `data`
+    /// holding the kinematics of a configuration with the tail's actuated joints (every
+    /// one has them): where `visit` returns `Some(v)` the integration stops there, with
+    /// `Some(v)` as the fourth value.
+    fn settle_with(
+        &mut self,
+        model: &Model,
+        trajectory: &Trajectory,
+        mut visit: impl FnMut(&mut Data, &Trajectory, f64) -> Option<bool>,
+    ) -> Result<(Trajectory, Option<f64>, f64, Option<bool>), SwingError> {
         let (q_end, qd_end, qd_rest) = rest_at_end(trajectory);
         let (energy, at_end) = FixedCraneEnergy::new(model, &mut self.data, &q_end, &qd_end);
         let final_energy = at_end.normalized;
@@ -342,7 +352,7 @@ impl SwingReplay {
         // (see the module docs), a crane at rest does not.
         let dt = trajectory.dt;
         let cap_steps = (self.settings.settle_cap_s / dt).ceil() as usize;
-        let (mut tail_q, mut tail_qd) = (vec![q_end], vec![qd_rest]);
+        let mut settling = Trajectory { dt, q: vec![q_end], qd: vec![qd_rest], u: None };
         let mut settle_time_s = None;
         // Prime the fixed base: one full pass at the tail's (constant) actuated state.
         let _ =
@@ -355,6 +365,10 @@ impl SwingReplay {
         if start_energy < self.settings.settle_energy {
             settle_time_s = Some(0.0);
         }
+        forward_kinematics(model, &mut self.data, &q_end);
+        if let Some(v) = visit(&mut self.data, &settling, start_energy) {
+            return Ok((settling, settle_time_s, final_energy, Some(v)));
+        }
         for k in 1..=cap_steps {
             if settle_time_s.is_some() {
                 break;
@@ -364,16 +378,18 @@ impl SwingReplay {
                 return Err(SwingError::Diverged(trajectory.duration() + k as f64 * dt));
             }
             let (q, qd) = rest.at(0.0, &y);
-            tail_q.push(q);
-            tail_qd.push(qd);
+            settling.q.push(q);
+            settling.qd.push(qd);
             let e;
             (k1, e) = self.stage_and_energy(model, &energy, &rest, &y);
             if e < self.settings.settle_energy {
                 settle_time_s = Some(k as f64 * dt);
             }
+            if let Some(v) = visit(&mut self.data, &settling, e) {
+                return Ok((settling, settle_time_s, final_energy, Some(v)));
+            }
         }
-        let settling = Trajectory { dt, q: tail_q, qd: tail_qd, u: None };
-        Ok((settling, settle_time_s, final_energy))
+        Ok((settling, settle_time_s, final_energy, None))
     }
 
     /// [`Self::settle`] by the general dynamics (full kinematics and RNEA at every RK4
@@ -438,7 +454,7 @@ impl SwingReplay {
     /// The settling tail's verdict after the swinging motion `trajectory`: its first point
     /// (every crane body), then the certificate that no configuration the settling grapple
     /// can reach touches the scene ([`settling_clear`]); only where that cannot be shown,
-    /// the tail is integrated and checked ([`Self::tail_collision_free`]). `true` on the
+    /// the tail is integrated and checked as it comes ([`Self::tail_verdict`]). `true` on the
     /// certificate means the exact settling is clear for good (by at least 1 mm); the
     /// integrated tail, far closer to it than that millimetre, then passes its own check
     /// too (unit test `settling_certificate_is_sound`, `tests/swing.rs`), so the verdict is
@@ -457,8 +473,56 @@ impl SwingReplay {
         if settling_clear(model, checker, &mut self.data, &q_end, &qd_rest, &grapple) {
             return true;
         }
-        let Ok((settling, _, _)) = self.settle(model, trajectory) else { return false };
-        self.tail_collision_free(model, checker, &settling)
+        self.tail_verdict(model, checker, trajectory, &grapple, true)
+    }
+
+    /// The verdict of the settling tail after `trajectory` at its later points
+    /// ([`tail_point`]; the first one, the motion's last configuration, is checked in full
+    /// by the caller), checked as the tail is integrated and stopping at the first
+    /// collision: the actuated joints are the same bits at every point (velocities and
+    /// accelerations zero), so the bodies before the grapple's subtree
+    /// ([`first_non_actuated_body`]: their ancestors hold no passive joint) are where they
+    /// were at the first point, each of their pairs gives the same answer as there, and
+    /// only the crane bodies `grapple` fixed to the grapple's subtree are checked, on the
+    /// kinematics of that subtree alone. With `certify`, the certificate
+    /// ([`settling_clear`]) is tried again each time the energy has halved since its last
+    /// try, and the integration stops where it holds.
+    fn tail_verdict(
+        &mut self,
+        model: &Model,
+        checker: &mut CollisionChecker,
+        trajectory: &Trajectory,
+        grapple: &[usize],
+        certify: bool,
+    ) -> bool {
+        let first = first_non_actuated_body(model).unwrap_or(0);
+        let mut last_try = f64::INFINITY;
+        let visit = |data: &mut Data, settling: &Trajectory, energy: f64| {
+            let k = settling.len() - 1;
+            if k == 0 {
+                last_try = energy;
+                return None;
+            }
+            for i in [2 * k - 1, 2 * k] {
+                let q = tail_point(settling, i).0;
+                forward_kinematics_from(model, data, &q, first);
+                if !checker.collision_free_bodies_after_fk(model, data, &q, grapple) {
+                    return Some(false);
+                }
+            }
+            if certify && energy <= 0.5 * last_try {
+                last_try = energy;
+                let (q, qd) = (settling.q[k], settling.qd[k]);
+                if settling_clear(model, checker, data, &q, &qd, grapple) {
+                    return Some(true);
+                }
+            }
+            None
+        };
+        match self.settle_with(model, trajectory, visit) {
+            Ok((_, _, _, stopped)) => stopped.unwrap_or(true),
+            Err(_) => false,
+        }
     }
 
     /// The dense verdict of `traj` as planned and the swing-aware one, together:
@@ -520,36 +584,6 @@ impl SwingReplay {
             return false;
         }
         self.settling_verdict(model, checker, traj)
-    }
-
-    /// `points_collision_free(settling, tail_points(settling))`, the verdict of the
-    /// settling tail, exactly: at the first point (the motion's last configuration) every
-    /// crane body is checked; at the later ones the actuated joints are the same bits
-    /// (velocities and accelerations zero), so the bodies before the grapple's subtree
-    /// ([`first_non_actuated_body`]: their ancestors hold no passive joint) are where they
-    /// were at the first point, each of their pairs gives the same answer as there, and
-    /// only the crane bodies fixed to the grapple's subtree are checked, on the kinematics
-    /// of that subtree alone.
-    fn tail_collision_free(
-        &mut self,
-        model: &Model,
-        checker: &mut CollisionChecker,
-        settling: &Trajectory,
-    ) -> bool {
-        let n = tail_points(settling).max(1);
-        let duration = settling.duration();
-        let time = |i: usize| if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
-        if !checker.collision_free(model, &mut self.data, &settling.sample(time(0)).0) {
-            return false;
-        }
-        let first = first_non_actuated_body(model).unwrap_or(0);
-        let grapple = grapple_bodies(model, checker);
-        forward_kinematics(model, &mut self.tail_data, &settling.q[0]);
-        (1..n).all(|i| {
-            let q = settling.sample(time(i)).0;
-            forward_kinematics_from(model, &mut self.tail_data, &q, first);
-            checker.collision_free_bodies_after_fk(model, &self.tail_data, &q, &grapple)
-        })
     }
 
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
@@ -732,11 +766,21 @@ fn rest_at_end(trajectory: &Trajectory) -> (JointVector, JointVector, JointVecto
     (q_end, qd_end, qd_rest)
 }
 
-/// Points checked on a settling tail: two per sample (the crane is at rest, only the
-/// grapple moves: a few centimetres per sample at most) up to a validation's count, every
-/// sample always.
-fn tail_points(settling: &Trajectory) -> usize {
-    MIN_VALIDATION_POINTS.min(2 * settling.len()).max(settling.len())
+/// Number of points checked on a settling tail of `len` samples ([`tail_point`]).
+fn tail_point_count(len: usize) -> usize {
+    (2 * len).saturating_sub(1)
+}
+
+/// Point `i` of those checked on a settling tail, in time order: every sample and the
+/// midpoint of every interval (the crane is at rest, only the grapple moves: a few
+/// centimetres per sample at most); positions and rates as [`Trajectory::sample`]
+/// interpolates them.
+fn tail_point(settling: &Trajectory, i: usize) -> (JointVector, JointVector) {
+    if i % 2 == 0 {
+        (settling.q[i / 2], settling.qd[i / 2])
+    } else {
+        settling.sample_in(i / 2, 0.5 * settling.dt)
+    }
 }
 
 /// The crane bodies of `checker` fixed to the grapple's subtree (the model bodies from
@@ -899,8 +943,9 @@ mod tests {
     }
 
     /// The tail's collision verdict (full check at the first point, the grapple's crane
-    /// bodies alone after it) is `points_collision_free` with every body, on tails near
-    /// the wall, the truck and the ground; both verdicts occur.
+    /// bodies alone at the later points as they are integrated) is the check of every
+    /// tail point with every body, on tails near the wall, the truck and the ground; both
+    /// verdicts occur. So it is with the certificate retried as the energy falls.
     #[test]
     fn tail_verdict_is_the_full_check() {
         let model = Model::default_crane();
@@ -910,18 +955,18 @@ mod tests {
             [Scenario::wall(2.0), Scenario::none(), Scenario::wall(3.0)].into_iter().enumerate()
         {
             let mut checker = CollisionChecker::new(&model, &scenario.scene());
+            let grapple = grapple_bodies(&model, &checker);
             let mut replay = SwingReplay::with_settings(&model, settings);
+            let mut data = Data::new(&model);
             for traj in deflected_states(&model, 40, 100 + k as u64) {
                 let (settling, _, _) = replay.settle(&model, &traj).unwrap();
-                let fast = replay.tail_collision_free(&model, &mut checker, &settling);
-                let full = points_collision_free(
-                    &model,
-                    &mut checker,
-                    &mut Data::new(&model),
-                    &settling,
-                    tail_points(&settling),
-                );
-                assert_eq!(fast, full);
+                let full = (0..tail_point_count(settling.len()))
+                    .all(|i| checker.collision_free(&model, &mut data, &tail_point(&settling, i).0));
+                let first = checker.collision_free(&model, &mut data, &settling.q[0]);
+                for certify in [false, true] {
+                    let fast = first && replay.tail_verdict(&model, &mut checker, &traj, &grapple, certify);
+                    assert_eq!(fast, full, "certify {certify}");
+                }
                 free += usize::from(full);
                 colliding += usize::from(!full);
             }

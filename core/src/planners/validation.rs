@@ -54,11 +54,21 @@ pub fn dense_clearance(
     each: &mut dyn FnMut(&JointVector, &JointVector),
 ) -> Clearance {
     let duration = traj.duration();
-    let mut c = Clearance { collision_free: true, min_clearance: f64::INFINITY };
     let n = points.max(1);
-    for i in 0..n {
-        let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
-        let (q, qd) = traj.sample(t);
+    let times = (0..n).map(|i| if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 });
+    clearance_at(model, checker, data, times.map(|t| traj.sample(t)), each)
+}
+
+/// [`dense_clearance`] at the given configurations and rates `(q, q̇)`.
+pub fn clearance_at(
+    model: &Model,
+    checker: &mut CollisionChecker,
+    data: &mut Data,
+    points: impl IntoIterator<Item = (JointVector, JointVector)>,
+    each: &mut dyn FnMut(&JointVector, &JointVector),
+) -> Clearance {
+    let mut c = Clearance { collision_free: true, min_clearance: f64::INFINITY };
+    for (q, qd) in points {
         // The running minimum over every pair's signed distance; pairs whose bounding
         // boxes are farther apart than it are not queried (the same minimum, bit for bit).
         c.min_clearance = checker.min_signed_distance_folded(model, data, &q, c.min_clearance);

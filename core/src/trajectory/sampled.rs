@@ -51,7 +51,12 @@ impl Trajectory {
             return (self.q[last], self.qd[last]);
         }
         let k = s.floor() as usize;
-        let tau = (s - k as f64) * self.dt;
+        self.sample_in(k, (s - k as f64) * self.dt)
+    }
+
+    /// Position and velocity `tau` s into the interval from sample `k` to `k + 1`
+    /// (`0 <= tau <= dt`), constant acceleration: what [`Self::sample`] interpolates.
+    pub fn sample_in(&self, k: usize, tau: f64) -> (JointVector, JointVector) {
         let a = (self.qd[k + 1] - self.qd[k]) / self.dt;
         (self.q[k] + self.qd[k] * tau + a * (0.5 * tau * tau), self.qd[k] + a * tau)
     }
