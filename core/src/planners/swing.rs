@@ -776,7 +776,7 @@ fn tail_point_count(len: usize) -> usize {
 /// centimetres per sample at most); positions and rates as [`Trajectory::sample`]
 /// interpolates them.
 fn tail_point(settling: &Trajectory, i: usize) -> (JointVector, JointVector) {
-    if i % 2 == 0 {
+    if i.is_multiple_of(2) {
         (settling.q[i / 2], settling.qd[i / 2])
     } else {
         settling.sample_in(i / 2, 0.5 * settling.dt)
