@@ -535,34 +535,79 @@ impl SwingReplay {
     /// the grapple's crane bodies are checked on the swinging configuration. The settling
     /// tail as in [`Self::collision_free`].
     ///
-    /// Independent work runs on two cores ([`crate::par::join`]): the plan's check beside
-    /// the swing's integration, then the grapple's check of the swinging motion beside the
-    /// settling tail. Each verdict is that of the serial checks; a plan that collides as
-    /// planned costs the swing's integration in CPU, not in wall time.
+    /// The work runs on two cores as a pipeline ([`crate::par::join`]): one integrates the
+    /// swing interval by interval and then decides the settling tail; the other checks the
+    /// plan, then the swinging motion's points as soon as the samples around them are
+    /// integrated (the same points, configurations and queries as the serial checks, so
+    /// the same verdicts). Either side's collision stops the other at its next step.
+    /// Without a second core the integration runs first and the checks after it.
     pub fn verdicts(
         &mut self,
         model: &Model,
         checker: &mut CollisionChecker,
         traj: &Trajectory,
     ) -> (bool, bool) {
+        use std::sync::OnceLock;
+        use std::sync::atomic::{AtomicBool, Ordering};
         if traj.is_empty() {
             return (collision_free_dense(model, checker, traj), false);
         }
-        let mut plan_checker = checker.clone();
-        let (planned, swung) = crate::par::join(
-            || collision_free_dense(model, &mut plan_checker, traj),
-            || self.swing(model, traj),
+        // The passive state at each sample as the integration sets it; `done` once it has
+        // stopped (finished, failed or told to stop), `stop` where the checks need no more.
+        let states: Vec<OnceLock<[f64; 4]>> = (0..traj.len()).map(|_| OnceLock::new()).collect();
+        let (done, stop) = (AtomicBool::new(false), AtomicBool::new(false));
+        let mut check_checker = checker.clone();
+        // The integration is the first closure: without a free core it runs to its end
+        // before the checks start, so they never wait for it.
+        let (tail, (planned, motion)) = crate::par::join(
+            || {
+                let swung = self.swing_with(model, traj, |k, y| {
+                    let _ = states[k].set(*y);
+                    !stop.load(Ordering::Relaxed)
+                });
+                done.store(true, Ordering::Release);
+                match swung {
+                    Ok(swung) if !stop.load(Ordering::Relaxed) => {
+                        Some(self.settling_verdict(model, checker, &swung))
+                    }
+                    _ => None,
+                }
+            },
+            || {
+                let planned = collision_free_dense(model, &mut check_checker, traj);
+                if !planned {
+                    stop.store(true, Ordering::Relaxed);
+                    return (false, false);
+                }
+                // Sample `k`'s passive state, waiting for the integration; `None` where it
+                // stopped before reaching `k`.
+                let state = |k: usize| loop {
+                    if let Some(y) = states[k].get() {
+                        return Some(*y);
+                    }
+                    if done.load(Ordering::Acquire) {
+                        return states[k].get().copied();
+                    }
+                    std::hint::spin_loop();
+                };
+                let mut swung = traj.clone();
+                let mut known = 0;
+                let motion =
+                    grapple_points_collision_free(model, &mut check_checker, &mut swung, |swung, last| {
+                        while known <= last {
+                            let Some(y) = state(known) else { return false };
+                            set_passive(&mut swung.q[known], &mut swung.qd[known], &y);
+                            known += 1;
+                        }
+                        true
+                    });
+                if !motion {
+                    stop.store(true, Ordering::Relaxed);
+                }
+                (true, motion)
+            },
         );
-        if !planned {
-            return (false, false);
-        }
-        let Ok(swung) = swung else { return (true, false) };
-        let mut motion_checker = checker.clone();
-        let (motion, tail) = crate::par::join(
-            || grapple_collision_free_dense(model, &mut motion_checker, &swung),
-            || self.settling_verdict(model, checker, &swung),
-        );
-        (true, motion && tail)
+        (planned, planned && motion && tail == Some(true))
     }
 
     /// The settling part of [`Self::collision_free`] alone, for a `traj` that the replay
@@ -589,10 +634,28 @@ impl SwingReplay {
     /// The swinging trajectory alone (no validation, no settling): `traj` with q5, q6 and
     /// their rates integrated as [`Self::replay`] does.
     pub fn swing(&mut self, model: &Model, traj: &Trajectory) -> Result<Trajectory, SwingError> {
+        self.swing_with(model, traj, |_, _| true)
+    }
+
+    /// [`Self::swing`], showing `on_sample(k, y)` the passive state `y` (q5, q6 and their
+    /// rates) of each sample `k` as it is integrated; where it returns `false` the
+    /// integration stops there, and the result has the passive joints set up to `k` only.
+    fn swing_with(
+        &mut self,
+        model: &Model,
+        traj: &Trajectory,
+        mut on_sample: impl FnMut(usize, &[f64; 4]) -> bool,
+    ) -> Result<Trajectory, SwingError> {
         let (passive, mut out, mut y) = self.swing_start(model, traj)?;
+        if !on_sample(0, &y) {
+            return Ok(out);
+        }
         for k in 0..traj.len() - 1 {
             y = self.swing_interval(model, traj, passive, k, &y)?;
             set_passive(&mut out.q[k + 1], &mut out.qd[k + 1], &y);
+            if !on_sample(k + 1, &y) {
+                break;
+            }
         }
         Ok(out)
     }
@@ -794,13 +857,32 @@ fn grapple_bodies(model: &Model, checker: &CollisionChecker) -> Vec<usize> {
 /// the grapple's subtree, at the same points. For a swinging trajectory whose plan passed
 /// its own dense check (same actuated joints at every point), this is the swinging
 /// motion's dense verdict: the other bodies' pairs are the plan's.
+#[cfg(test)]
 fn grapple_collision_free_dense(model: &Model, checker: &mut CollisionChecker, swung: &Trajectory) -> bool {
+    grapple_points_collision_free(model, checker, &mut swung.clone(), |_, _| true)
+}
+
+/// [`grapple_collision_free_dense`] on a swinging trajectory that is still being
+/// integrated: `fill(swung, k)` sets the passive joints of `swung` at least up to sample
+/// `k` (`false`: they never will be, which counts as a collision).
+fn grapple_points_collision_free(
+    model: &Model,
+    checker: &mut CollisionChecker,
+    swung: &mut Trajectory,
+    mut fill: impl FnMut(&mut Trajectory, usize) -> bool,
+) -> bool {
     let grapple = grapple_bodies(model, checker);
     let mut data = Data::new(model);
     let n = MIN_VALIDATION_POINTS.max(swung.len());
     let duration = swung.duration();
+    let last = swung.len() - 1;
     (0..n).all(|i| {
         let t = if n > 1 { duration * i as f64 / (n - 1) as f64 } else { 0.0 };
+        // `Trajectory::sample` reads samples `k` and `k + 1` around `t`.
+        let k = ((t / swung.dt).clamp(0.0, last as f64).floor() as usize + 1).min(last);
+        if !fill(swung, k) {
+            return false;
+        }
         let q = swung.sample(t).0;
         forward_kinematics(model, &mut data, &q);
         checker.collision_free_bodies_after_fk(model, &data, &q, &grapple)
