@@ -5,6 +5,7 @@ Ctrl-C, and the errors."""
 
 import _thread
 import json
+import signal
 import threading
 import time
 
@@ -161,6 +162,10 @@ def test_planning_releases_the_gil(wall):
 def test_ctrl_c_cancels_a_running_plan(wall):
     # a search that would take half a minute: no stall criterion, one search, 5000 generations
     long = {"vpsto": {"max_iterations": 5000, "stall_iterations": 5000, "restarts": 0}}
+    # interrupt_main() does nothing while SIGINT is ignored, and Python keeps an ignored
+    # SIGINT it inherits (a shell starts background jobs that way): Python's own handler
+    # for the test, as in an interactive session.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.2, _thread.interrupt_main)
     start = time.perf_counter()
     timer.start()
@@ -169,6 +174,7 @@ def test_ctrl_c_cancels_a_running_plan(wall):
             craneplan.plan(wall, GOAL, planner="vpsto", settings=long)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.perf_counter() - start < 10.0
 
 

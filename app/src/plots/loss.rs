@@ -40,6 +40,21 @@ pub fn read_csv(path: &Path) -> Result<Vec<EpochStats>> {
     Ok(out)
 }
 
+/// Tick values for a log axis over `[lo, hi]`: 1, 2 and 5 times the powers of ten inside
+/// it, every integer multiple where those are fewer than three (a range within a decade,
+/// where plotters' own log ticks, the powers of ten, leave the axis bare).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let ticks = |mantissas: &[f64]| -> Vec<f64> {
+        let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        (first..=last)
+            .flat_map(|d| mantissas.iter().map(move |m| m * 10f64.powi(d)))
+            .filter(|v| (lo..=hi).contains(v))
+            .collect()
+    };
+    let coarse = ticks(&[1.0, 2.0, 5.0]);
+    if coarse.len() >= 3 { coarse } else { ticks(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]) }
+}
+
 /// A colour per run (matplotlib's tab10), cycling.
 const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
@@ -78,7 +93,7 @@ fn draw(path: &Path, runs: &[(&str, &[EpochStats])], title: &str, single: bool) 
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(80)
-        .build_cartesian_2d(1.0..last_epoch, (lo..hi).log_scale())
+        .build_cartesian_2d(1.0..last_epoch, (lo..hi).log_scale().with_key_points(log_ticks(lo, hi)))
         .map_err(e)?;
     chart
         .configure_mesh()
@@ -88,7 +103,7 @@ fn draw(path: &Path, runs: &[(&str, &[EpochStats])], title: &str, single: bool) 
         .axis_desc_style((super::FONT, 16))
         .label_style((super::FONT, 13))
         .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .y_label_formatter(&|y| super::boxplot::format_tick(*y))
         .draw()
         .map_err(e)?;
     type Series = (&'static str, fn(&EpochStats) -> f64);
@@ -130,4 +145,26 @@ fn draw(path: &Path, runs: &[(&str, &[EpochStats])], title: &str, single: bool) 
         .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_ticks;
+
+    /// A range within a decade gets its integer multiples; a wide one 1-2-5 ticks; all
+    /// inside the range.
+    #[test]
+    fn log_ticks_label_narrow_and_wide_ranges() {
+        let narrow = log_ticks(0.13, 0.45);
+        assert_eq!(narrow.len(), 3, "{narrow:?}");
+        for (t, want) in narrow.iter().zip([0.2, 0.3, 0.4]) {
+            assert!((t - want).abs() < 1e-12, "{narrow:?}");
+        }
+        let wide = log_ticks(1.5e-3, 3.0);
+        let want = [2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.2, 0.5, 1.0, 2.0];
+        assert_eq!(wide.len(), want.len(), "{wide:?}");
+        for (t, w) in wide.iter().zip(want) {
+            assert!((t / w - 1.0).abs() < 1e-12, "{wide:?}");
+        }
+    }
 }
