@@ -856,15 +856,9 @@ fn grapple_bodies(model: &Model, checker: &CollisionChecker) -> Vec<usize> {
 /// The grapple's part of `collision_free_dense(swung)`: the pairs of the crane bodies on
 /// the grapple's subtree, at the same points. For a swinging trajectory whose plan passed
 /// its own dense check (same actuated joints at every point), this is the swinging
-/// motion's dense verdict: the other bodies' pairs are the plan's.
-#[cfg(test)]
-fn grapple_collision_free_dense(model: &Model, checker: &mut CollisionChecker, swung: &Trajectory) -> bool {
-    grapple_points_collision_free(model, checker, &mut swung.clone(), |_, _| true)
-}
-
-/// [`grapple_collision_free_dense`] on a swinging trajectory that is still being
-/// integrated: `fill(swung, k)` sets the passive joints of `swung` at least up to sample
-/// `k` (`false`: they never will be, which counts as a collision).
+/// motion's dense verdict: the other bodies' pairs are the plan's. `swung` may still be
+/// being integrated: `fill(swung, k)` sets its passive joints at least up to sample `k`
+/// before a point needs them (`false`: they never will be, which counts as a collision).
 fn grapple_points_collision_free(
     model: &Model,
     checker: &mut CollisionChecker,
