@@ -30,6 +30,10 @@ pub struct RefineOptions {
     /// VP-STO hybrid: evaluation phases K of the shortening search's cost (0:
     /// `vpsto.eval_points`; the dense validation afterwards checks between them).
     pub eval_points: usize,
+    /// VP-STO hybrid: clearance both searches ask for at their cost phases, m (cold VP-STO:
+    /// `vpsto.clearance`, 0.01 m). With fewer phases than cold VP-STO's, a wider margin
+    /// leaves fewer collisions between them for the dense validation to find.
+    pub clearance: f64,
     /// VP-STO hybrid: generation cap of the repair search (stops at the first candidate
     /// that passes the validation) where neither the shortened plan nor the guess passes.
     pub repair_generations: usize,
@@ -53,6 +57,7 @@ impl Default for RefineOptions {
             stall_generations: 8,
             stall_tolerance: 1e-3,
             eval_points: 40,
+            clearance: 0.02,
             repair_generations: 30,
             blends: 3,
             swing_aware: true,
@@ -120,7 +125,8 @@ impl Refinement {
 ///
 /// 1. **shorten**: CMA-ES with mean `via`, step size `opts.sigma`, population
 ///    `opts.population`, on VP-STO's cost (duration plus clearance and limit penalties at
-///    the K phases), at most `opts.generations` generations or until it stalls;
+///    the K phases, the clearance `opts.clearance`), at most `opts.generations`
+///    generations or until it stalls;
 /// 2. the shortest penalty-free candidate of that search, if shorter than the guess, is
 ///    validated (dense, and swing-aware with `opts.swing_aware`), then the guess itself;
 ///    the first that passes is returned;
@@ -171,9 +177,9 @@ pub fn refine_from_with(
         let t = spline.exact_min_duration(&space.v_max, &space.a_max);
         (crane_trajectory(&spline, t, settings.dt, hanging), t)
     };
-    let cost_of = |sp: &ViaPointSpace, x: &[f64]| {
+    let cost_of = |s: &VpstoSettings, sp: &ViaPointSpace, x: &[f64]| {
         let ro = sp.rollout(x);
-        crane_cost(model, settings, hanging, &ro, 0, &mut checker.clone(), &mut Data::new(model))
+        crane_cost(model, s, hanging, &ro, 0, &mut checker.clone(), &mut Data::new(model))
     };
     // A validated candidate: whitened x, trajectory, duration, dense and swing verdicts.
     type Checked = (Vec<f64>, Trajectory, f64, bool, Option<bool>);
@@ -206,6 +212,7 @@ pub fn refine_from_with(
     search_settings.population = opts.population.max(2);
     search_settings.stall_iterations = opts.stall_generations;
     search_settings.tol_cost = opts.stall_tolerance;
+    search_settings.clearance = opts.clearance;
     if opts.generations > 0 {
         let s = &search_settings;
         // Fewer phases, the same whitened coordinates (the prior of `settings.eval_points`).
@@ -232,7 +239,7 @@ pub fn refine_from_with(
             SearchExtras::default(),
         );
         shorten_generations = it;
-        if fb < cost_of(&short_space, &x0) && is_penalty_free(&short_space, &xb, model, checker, hanging) {
+        if fb < cost_of(s, &short_space, &x0) && is_penalty_free(&short_space, &xb, model, checker, hanging) {
             shortened = Some(xb);
         }
     }
@@ -335,7 +342,7 @@ pub fn refine_from_with(
         via_points: space.via_points(&x).iter().map(|v| ActuatedVector::from_column_slice(v)).collect(),
         trajectory,
         duration,
-        cost: cost_of(&space, &x),
+        cost: cost_of(settings, &space, &x),
         stop,
         compute_time_s: t0.elapsed().as_secs_f64(),
         collision_free,
