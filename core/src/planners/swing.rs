@@ -335,10 +335,9 @@ impl SwingReplay {
     }
 
     /// [`Self::settle`], showing `visit` every sample of the tail as it is integrated (the
-    /// tail so far, its newest sample last, and the normalised energy there) with `data`
-    /// holding the kinematics of a configuration with the tail's actuated joints (every
-    /// one has them): where `visit` returns `Some(v)` the integration stops there, with
-    /// `Some(v)` as the fourth value.
+    /// tail so far, its newest sample last, and the normalised energy there) and `data`, a
+    /// scratch the integration leaves alone between the visits: where `visit` returns
+    /// `Some(v)` the integration stops there, with `Some(v)` as the fourth value.
     fn settle_with(
         &mut self,
         model: &Model,
@@ -365,7 +364,6 @@ impl SwingReplay {
         if start_energy < self.settings.settle_energy {
             settle_time_s = Some(0.0);
         }
-        forward_kinematics(model, &mut self.data, &q_end);
         if let Some(v) = visit(&mut self.data, &settling, start_energy) {
             return Ok((settling, settle_time_s, final_energy, Some(v)));
         }
@@ -500,6 +498,8 @@ impl SwingReplay {
         let visit = |data: &mut Data, settling: &Trajectory, energy: f64| {
             let k = settling.len() - 1;
             if k == 0 {
+                // The bodies before the grapple's subtree, for every later point.
+                forward_kinematics(model, data, &settling.q[0]);
                 last_try = energy;
                 return None;
             }
